@@ -1,0 +1,53 @@
+"""ctrlbounds: keep a plant's output inside a time-varying corridor.
+
+An extension of python-control implementing I. Furtat's method ("Feedback
+control of dynamical systems with given restrictions on output signal"): a
+change of coordinates ``y = Phi(eps, t)`` maps the corridor (2_20) onto all
+of R^v, so that any controller keeping ``eps`` bounded keeps ``y`` strictly
+inside.
+
+Layers (lower ones never import higher ones):
+
+- :mod:`ctrlbounds.corridors` -- corridors and C1 bounds (section 3);
+- :mod:`ctrlbounds.transforms` -- the coordinate changes and conditions (a)-(d);
+"""
+
+from .corridors import (
+    Bound,
+    Corridor,
+    corridor_5_11,
+    exp_decay,
+    funnel,
+    initial_margin,
+    piecewise,
+    scaled_corridor,
+    sinusoid,
+)
+from .transforms import (
+    ConditionsReport,
+    EpsTransform,
+    Sigmoid,
+    Transform,
+    check_conditions,
+    eps_transform,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Bound",
+    "Corridor",
+    "corridor_5_11",
+    "exp_decay",
+    "funnel",
+    "initial_margin",
+    "piecewise",
+    "scaled_corridor",
+    "sinusoid",
+    "ConditionsReport",
+    "EpsTransform",
+    "Sigmoid",
+    "Transform",
+    "check_conditions",
+    "eps_transform",
+]

@@ -1,0 +1,174 @@
+"""The corridor shapes of the paper, with exact derivatives.
+
+Bound shapes (each a :class:`~ctrlbounds.corridors.bounds.Bound`):
+
+- :func:`exp_decay` ``a e^{-k t} + c`` and the funnel (2_9)
+  ``g(t) = (g0 - g_inf) e^{-k t} + g_inf`` (:func:`funnel`);
+- :func:`sinusoid` ``a sin(w t) + c`` (or cos), e.g. (2_11)
+  ``g(t) = g0 sin(k t) + g0 + g_inf``;
+- :class:`~ctrlbounds.corridors.bounds.Piecewise` for C1 piecewise bounds
+  (Example 7).
+
+Corridor builders (each returns a :class:`~ctrlbounds.corridors.corridor.Corridor`):
+
+- :func:`scaled_corridor` ``r_low g(t) < y < r_up g(t)`` from one function g
+  (Examples 1, 2), turned around where ``g(t) < 0``;
+- :func:`initial_margin` adds ``+/- g6 e^{-k0 t}`` to any corridor (5_12);
+- :func:`corridor_5_11` the two-channel corridor of Example 6, (5_11).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import as_finite_scalar, as_positive
+from .bounds import Bound, Piecewise, SignSwitched, as_bound
+from .corridor import Corridor
+
+__all__ = [
+    "exp_decay",
+    "funnel",
+    "sinusoid",
+    "piecewise",
+    "scaled_corridor",
+    "initial_margin",
+    "corridor_5_11",
+]
+
+
+class _ExpDecay(Bound):
+    def __init__(self, amplitude, rate, offset):
+        self.a, self.k, self.c = amplitude, rate, offset
+
+    def value(self, t):
+        t = np.asarray(t, dtype=float)
+        return (self.a * np.exp(-self.k * t) + self.c)[np.newaxis]
+
+    def derivative(self, t):
+        t = np.asarray(t, dtype=float)
+        return (-self.k * self.a * np.exp(-self.k * t))[np.newaxis]
+
+    def __repr__(self):
+        return f"exp_decay({self.a!r}, {self.k!r}, {self.c!r})"
+
+
+class _Sinusoid(Bound):
+    def __init__(self, amplitude, frequency, offset, cos):
+        self.a, self.w, self.c, self.cos = amplitude, frequency, offset, cos
+
+    def value(self, t):
+        t = np.asarray(t, dtype=float)
+        wave = np.cos(self.w * t) if self.cos else np.sin(self.w * t)
+        return (self.a * wave + self.c)[np.newaxis]
+
+    def derivative(self, t):
+        t = np.asarray(t, dtype=float)
+        slope = -np.sin(self.w * t) if self.cos else np.cos(self.w * t)
+        return (self.a * self.w * slope)[np.newaxis]
+
+    def __repr__(self):
+        kind = "cos" if self.cos else "sin"
+        return f"sinusoid({self.a!r}, {self.w!r}, {self.c!r}, {kind})"
+
+
+def exp_decay(amplitude, rate, offset=0.0):
+    """Bound ``g(t) = amplitude * exp(-rate * t) + offset``.
+
+    Parameters
+    ----------
+    amplitude, offset : float
+    rate : float
+        Decay rate ``k >= 0`` (a negative rate gives an unbounded bound,
+        which violates the assumptions of (2_20)).
+    """
+    return _ExpDecay(
+        as_finite_scalar("amplitude", amplitude),
+        as_positive("rate", rate, strict=False),
+        as_finite_scalar("offset", offset),
+    )
+
+
+def funnel(g0, g_inf, rate):
+    """Exponential funnel (2_9): ``g(t) = (g0 - g_inf) exp(-rate t) + g_inf``.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> g = cb.funnel(4.01, 0.1, 0.5)
+    >>> float(g.value(0.0)[0])
+    4.01
+    """
+    g0 = as_finite_scalar("g0", g0)
+    g_inf = as_finite_scalar("g_inf", g_inf)
+    return exp_decay(g0 - g_inf, rate, g_inf)
+
+
+def sinusoid(amplitude, frequency, offset=0.0, *, cos=False):
+    """Bound ``g(t) = amplitude * sin(frequency t) + offset`` (or ``cos``).
+
+    The corridor function (2_11) is ``sinusoid(g0, k, g0 + g_inf)``.
+    """
+    return _Sinusoid(
+        as_finite_scalar("amplitude", amplitude),
+        as_positive("frequency", frequency, strict=False),
+        as_finite_scalar("offset", offset),
+        bool(cos),
+    )
+
+
+def piecewise(pieces, breaks, **kwargs):
+    """C1 piecewise bound; see :class:`~ctrlbounds.corridors.bounds.Piecewise`."""
+    return Piecewise(pieces, breaks, **kwargs)
+
+
+def scaled_corridor(g, r_low, r_up, **kwargs):
+    """Corridor ``r_low g(t) < y < r_up g(t)`` of Examples 1 and 2.
+
+    Where ``g(t) < 0`` the inequalities turn around, ``r_up g < y < r_low g``,
+    as the paper states for Examples 1 and 2.  ``g`` must not cross zero
+    (the corridor would pinch shut there; construction then raises).
+
+    Parameters
+    ----------
+    g : number, callable or Bound
+        The function ``g(t) != 0`` of Example 1.
+    r_low, r_up : float
+        ``r_low < r_up``.  Example 1 with its constant ``r`` is
+        ``scaled_corridor(g, r - 1, r + 1)``; Example 2 uses
+        ``0 < r_low < r_up``.
+    **kwargs
+        Passed to :class:`Corridor` (``check_times``).
+    """
+    r_low = as_finite_scalar("r_low", r_low)
+    r_up = as_finite_scalar("r_up", r_up)
+    if not r_low < r_up:
+        raise ValueError(f"scaled_corridor needs r_low < r_up, got r_low={r_low!r}, r_up={r_up!r}")
+    g = as_bound(g, name="g")
+    return Corridor(SignSwitched(g, r_low, r_up), SignSwitched(g, r_up, r_low), **kwargs)
+
+
+def initial_margin(corridor, g6, k0, **kwargs):
+    """Widen a corridor at the start by ``+/- g6 exp(-k0 t)``, eq. (5_12).
+
+    Use it when ``y(0)`` is uncertain: the corridor is wider by ``g6`` at
+    ``t = 0`` on both sides, and the extra room decays at rate ``k0``.
+    """
+    g6 = as_positive("g6", g6, strict=False)
+    extra = exp_decay(g6, k0)
+    lower, upper = corridor.bounds
+    return Corridor(lower - extra, upper + extra, **kwargs)
+
+
+def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, **kwargs):
+    """The two-channel corridor (5_11) of Example 6.
+
+    ``upper_1 = (g0 - g1) e^{-kt} + g1``, ``upper_2 = (g0 - g2) cos(kt) + g4``,
+    ``lower_1 = (g0 - g2) e^{-kt} + g3``, ``lower_2 = cos(kt) + g5``, with
+    the paper's defaults ``g1 = 0.1, g2 = 2, g3 = -0.2, g4 = g0 - 0.1,
+    g5 = 0.8, k = 0.5``; the paper takes ``g0 = |y(0)| + 0.01``.
+    """
+    g0 = as_finite_scalar("g0", g0)
+    g4 = g0 - 0.1 if g4 is None else as_finite_scalar("g4", g4)
+    upper = [exp_decay(g0 - g1, k, g1), sinusoid(g0 - g2, k, g4, cos=True)]
+    lower = [exp_decay(g0 - g2, k, g3), sinusoid(1.0, k, g5, cos=True)]
+    return Corridor(lower, upper, **kwargs)

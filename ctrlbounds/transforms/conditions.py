@@ -1,0 +1,220 @@
+"""Numerical check of the paper's conditions (a)-(d) on a grid.
+
+The conditions of section 3 on ``y = Phi(eps, t)``:
+
+(a) ``lower_i(t) < Phi_i(eps, t) < upper_i(t)``;
+(b) ``Phi^-1(y, t)`` exists on the corridor (checked as strict monotonicity in
+    eps and a round trip ``Phi^-1(Phi(eps, t), t) = eps``);
+(c) ``Phi`` is C1 with ``det(dPhi/deps) != 0`` (checked: ``deps`` is finite
+    and agrees with a finite difference of ``phi``), plus the extra
+    hypothesis ``dPhi/deps > 0`` of Theorems 2-4;
+(d) ``dPhi/dt`` is bounded (checked: finite, below `dt_bound`, and agreeing
+    with a finite difference of ``phi`` in t).
+
+A grid can refute a condition but never prove it for all ``t >= 0``: the
+report says what was checked where.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validation import as_positive, reject_unknown_kwargs
+from .base import Transform
+
+__all__ = ["ConditionsReport", "check_conditions"]
+
+_DEFAULT_EPS = np.concatenate([-np.geomspace(30.0, 1e-2, 30), [0.0], np.geomspace(1e-2, 30.0, 30)])
+
+
+@dataclass(frozen=True)
+class ConditionsReport:
+    """Result of :func:`check_conditions`.
+
+    Attributes
+    ----------
+    ok : bool
+        True when every condition held at every grid point.
+    conditions : dict
+        ``{"a": bool, "b": bool, "c": bool, "d": bool, "positive": bool}``;
+        ``"positive"`` is ``dPhi/deps > 0``.
+    failures : tuple of str
+        One message per failed condition, naming channel, t, eps and values.
+    min_margin, max_roundtrip_error, min_deps, max_abs_dt : float
+        Worst values found on the grid.
+    n_points : int
+        Number of ``(eps, t)`` points per channel that were checked.
+    """
+
+    ok: bool
+    conditions: dict = field(repr=False)
+    failures: tuple
+    min_margin: float
+    max_roundtrip_error: float
+    min_deps: float
+    max_abs_dt: float
+    n_points: int
+
+    def __str__(self):
+        rows = [f"conditions (a)-(d) on {self.n_points} points per channel: "
+                + ("all hold" if self.ok else "FAILED")]
+        for key, label in (("a", "(a) inside the corridor"), ("b", "(b) invertible"),
+                           ("c", "(c) C1, det dPhi/deps != 0"), ("positive", "    dPhi/deps > 0"),
+                           ("d", "(d) dPhi/dt bounded")):
+            rows.append(f"  {label:<30} {'ok' if self.conditions[key] else 'FAILS'}")
+        rows.append(f"  min margin {self.min_margin:.3g}, max round-trip error "
+                    f"{self.max_roundtrip_error:.3g}, min dPhi/deps {self.min_deps:.3g}, "
+                    f"max |dPhi/dt| {self.max_abs_dt:.3g}")
+        rows.extend(f"  - {msg}" for msg in self.failures)
+        return "\n".join(rows)
+
+
+def check_conditions(phi, t, eps=None, **kwargs):
+    """Check conditions (a)-(d) of section 3 and ``dPhi/deps > 0`` on a grid.
+
+    Parameters
+    ----------
+    phi : Transform
+        A transform from :func:`~ctrlbounds.eps_transform` or a user
+        :class:`~ctrlbounds.transforms.base.Transform`.
+    t : array_like
+        Times to check (1-D).
+    eps : array_like, optional
+        Values of eps, used in every channel (default: 61 points from -30
+        to 30, denser near 0).
+    dt_bound : float, optional
+        Largest ``|dPhi/dt|`` accepted as bounded (default ``1e6``).
+    rtol : float, optional
+        Relative tolerance of the round-trip and finite-difference checks
+        (default ``1e-5``).
+
+    Returns
+    -------
+    ConditionsReport
+    """
+    dt_bound = as_positive("dt_bound", kwargs.pop("dt_bound", 1e6))
+    rtol = as_positive("rtol", kwargs.pop("rtol", 1e-5))
+    reject_unknown_kwargs("check_conditions", kwargs)
+    if not isinstance(phi, Transform):
+        raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
+    t = np.asarray(t, dtype=float).reshape(-1)
+    grid = _DEFAULT_EPS if eps is None else np.asarray(eps, dtype=float).reshape(-1)
+    if t.size == 0 or grid.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(grid))):
+        raise ValueError("t and eps must be non-empty finite grids (eps with at least 2 values)")
+    grid = np.unique(grid)
+    mesh = _Mesh(phi, grid, t)
+    with np.errstate(all="ignore"):
+        checks = {
+            "a": _check_inside(mesh),
+            "b": _check_inverse(mesh, rtol),
+            "c": _check_deps(mesh, rtol),
+            "positive": _check_positive(mesh),
+            "d": _check_dt(mesh, dt_bound),
+        }
+    failures = tuple(msg for msg in checks.values() if msg)
+    conditions = {key: not msg for key, msg in checks.items()}
+
+    def worst(reduce, values):
+        finite = np.isfinite(values)
+        return float(reduce(values[finite])) if finite.any() else float("nan")
+
+    return ConditionsReport(
+        ok=not failures,
+        conditions=conditions,
+        failures=failures,
+        min_margin=worst(np.min, np.minimum(mesh.y - mesh.lo, mesh.up - mesh.y)),
+        max_roundtrip_error=worst(np.max, mesh.roundtrip_error()),
+        min_deps=worst(np.min, mesh.d_eps),
+        max_abs_dt=worst(np.max, np.abs(mesh.d_t)),
+        n_points=int(mesh.E.size),
+    )
+
+
+class _Mesh:
+    """All ``(eps, t)`` points of the check, flattened: point j is ``(E[j], T[j])``."""
+
+    def __init__(self, phi, grid, t):
+        self.phi, self.grid, self.t = phi, grid, t
+        self.T = np.repeat(t, grid.size)
+        self.E = np.tile(grid, t.size)
+        self.eps = np.broadcast_to(self.E, (phi.v, self.E.size))
+        with np.errstate(all="ignore"):
+            self.y = phi.phi(self.eps, self.T)
+            self.lo, self.up = phi.band.lower(self.T), phi.band.upper(self.T)
+            self.d_eps = phi.deps(self.eps, self.T)
+            self.d_t = phi.dt(self.eps, self.T)
+
+    def roundtrip_error(self):
+        back = self.phi.inverse(self.y, self.T)
+        return np.abs(back - self.eps) / (1.0 + np.abs(self.eps))
+
+    def first(self, mask, what, detail):
+        """Message for the first True entry of a ``(v, N)`` mask."""
+        i, j = np.argwhere(mask)[0]
+        return f"{what} in channel {i} at t={self.T[j]:.6g}, eps={self.E[j]:.6g}: {detail(i, j)}"
+
+    def central_difference(self, in_time):
+        if in_time:
+            h = 1e-6 * np.maximum(1.0, np.abs(self.T))
+            return (self.phi.phi(self.eps, self.T + h) - self.phi.phi(self.eps, self.T - h)) / (2 * h)
+        h = 1e-6 * np.maximum(1.0, np.abs(self.eps))
+        return (self.phi.phi(self.eps + h, self.T) - self.phi.phi(self.eps - h, self.T)) / (2 * h)
+
+
+def _check_inside(m):
+    margin = np.minimum(m.y - m.lo, m.up - m.y)
+    bad = ~(margin > 0)
+    if bad.any():
+        return m.first(bad, "(a) Phi is not strictly inside the corridor",
+                       lambda i, j: f"Phi={m.y[i, j]:.6g} not in ({m.lo[i, j]:.6g}, {m.up[i, j]:.6g})")
+    return ""
+
+
+def _check_inverse(m, rtol):
+    err = m.roundtrip_error()
+    # y is a float: near a bound it resolves eps only to ulp(y) / (dPhi/deps).
+    resolution = 4 * np.spacing(np.abs(m.y) + np.abs(m.lo) + np.abs(m.up)) / m.d_eps
+    bad = ~(err <= rtol + resolution / (1.0 + np.abs(m.eps)))
+    if bad.any():
+        return m.first(bad, "(b) the inverse does not round-trip",
+                       lambda i, j: f"relative error {err[i, j]:.6g}")
+    curve = m.y.reshape(m.phi.v, m.t.size, m.grid.size)
+    rises = np.diff(curve, axis=2) > 0
+    if not rises.all():
+        i, a, b = np.argwhere(~rises)[0]
+        return (f"(b) Phi is not strictly increasing in channel {i} at t={m.t[a]:.6g} "
+                f"between eps={m.grid[b]:.6g} and {m.grid[b + 1]:.6g}")
+    return ""
+
+
+def _check_deps(m, rtol):
+    fd = m.central_difference(in_time=False)
+    tol = rtol * np.abs(fd) + 1e-9 * np.abs(m.up - m.lo)
+    bad = ~np.isfinite(m.d_eps) | ~(np.abs(m.d_eps - fd) <= tol)
+    if bad.any():
+        return m.first(bad, "(c) dPhi/deps is not a continuous derivative of Phi",
+                       lambda i, j: f"dPhi/deps={m.d_eps[i, j]:.6g}, finite difference {fd[i, j]:.6g}")
+    return ""
+
+
+def _check_positive(m):
+    bad = ~(m.d_eps > 0)
+    if bad.any():
+        return m.first(bad, "dPhi/deps > 0 fails", lambda i, j: f"dPhi/deps={m.d_eps[i, j]:.6g}")
+    return ""
+
+
+def _check_dt(m, dt_bound):
+    bad = ~np.isfinite(m.d_t) | ~(np.abs(m.d_t) <= dt_bound)
+    if bad.any():
+        return m.first(bad, "(d) dPhi/dt is not bounded",
+                       lambda i, j: f"dPhi/dt={m.d_t[i, j]:.6g} (bound {dt_bound:g})")
+    fd = m.central_difference(in_time=True)
+    scale = np.abs(fd) + np.abs(m.up) + np.abs(m.lo) + 1.0
+    bad = ~(np.abs(m.d_t - fd) <= 1e-4 * scale)
+    if bad.any():
+        return m.first(bad, "(d) dPhi/dt does not match Phi",
+                       lambda i, j: f"dPhi/dt={m.d_t[i, j]:.6g}, finite difference {fd[i, j]:.6g}")
+    return ""
