@@ -10,6 +10,10 @@ Layers (lower ones never import higher ones):
 
 - :mod:`ctrlbounds.corridors` -- corridors and C1 bounds (section 3);
 - :mod:`ctrlbounds.transforms` -- the coordinate changes and conditions (a)-(d);
+- :mod:`ctrlbounds.blocks` -- plants, the eps-transform and the controllers of
+  Theorems 2, 3 and 4 as python-control IO systems;
+- :mod:`ctrlbounds.simulation` -- disturbance signals and the exit-aware simulator;
+- :mod:`ctrlbounds.lmi` -- the certificates (LMIs) of Theorems 2-4;
 """
 
 from .corridors import (
@@ -31,6 +35,28 @@ from .transforms import (
     check_conditions,
     eps_transform,
 )
+from .blocks import (
+    ClosedLoopSpec,
+    LinearLaw,
+    PlantModel,
+    closed_loop,
+    linear_plant,
+    output_feedback,
+    relative_degree_feedback,
+    sector_plant,
+    state_feedback,
+    transform_system,
+)
+from .simulation import (
+    CorridorExit,
+    CorridorResponse,
+    PiecewiseConstant,
+    Signal,
+    band_limited_white_noise,
+    saturate,
+    simulate,
+)
+from .plotting import plot_corridor, plot_response
 
 __version__ = "0.1.0"
 
@@ -50,4 +76,23 @@ __all__ = [
     "Transform",
     "check_conditions",
     "eps_transform",
+    "ClosedLoopSpec",
+    "LinearLaw",
+    "PlantModel",
+    "closed_loop",
+    "linear_plant",
+    "output_feedback",
+    "relative_degree_feedback",
+    "sector_plant",
+    "state_feedback",
+    "transform_system",
+    "CorridorExit",
+    "CorridorResponse",
+    "PiecewiseConstant",
+    "Signal",
+    "band_limited_white_noise",
+    "saturate",
+    "simulate",
+    "plot_corridor",
+    "plot_response",
 ]

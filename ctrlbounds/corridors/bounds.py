@@ -62,6 +62,10 @@ class Bound(abc.ABC):
     def derivative(self, t):
         """Return ``dg/dt``, shape ``(size,) + shape(t)``."""
 
+    def jet(self, t):
+        """Return ``(g(t), dg/dt(t))`` together (composites evaluate once)."""
+        return self.value(t), self.derivative(t)
+
     def __call__(self, t):
         return self.value(t)
 
@@ -122,9 +126,9 @@ class FunctionBound(Bound):
     derivative : callable, optional
         ``dg/dt`` with the same conventions.  Without it the derivative is
         the central finite difference ``(g(t+h) - g(t-h)) / (2h)`` with
-        ``h = eps**(1/3) * max(1, |t|)`` (error about ``1e-10`` relative for
-        smooth ``g``); `func` must then also be defined slightly before
-        ``t = 0``.
+        ``h = eps**(1/3) * max(1, |t|)`` (error ``h**2 |g'''| / 6``: about
+        ``1e-10`` relative for smooth ``g`` near ``t = 0``, growing like
+        ``t**2``); `func` must then also be defined slightly before ``t = 0``.
     size : int, optional
         Number of channels; found by evaluating ``func(0.0)`` if omitted.
     name : str
@@ -142,17 +146,24 @@ class FunctionBound(Bound):
         self.dfunc = derivative
         self.name = name
         if size is None:
-            size = np.atleast_1d(np.asarray(self._call(func, np.asarray(0.0)))).shape[0]
+            first = np.atleast_1d(self._call(func, np.asarray(0.0)))
+            if first.ndim != 1:
+                raise ValueError(
+                    f"{name}(t) must return a number or a 1-D vector, got an array of "
+                    f"shape {first.shape} at t=0.0"
+                )
+            size = first.shape[0]
         self.size = int(size)
 
-    def _call(self, func, t):
+    def _call(self, func, t, label=None):
+        label = self.name if label is None else label
         try:
             out = np.asarray(func(t), dtype=float)
         except Exception as exc:  # the user's function failed
-            raise ValueError(f"{self.name}(t) raised {type(exc).__name__}: {exc}") from exc
+            raise ValueError(f"{label}(t) raised {type(exc).__name__}: {exc}") from exc
         return out
 
-    def _evaluate(self, func, t):
+    def _evaluate(self, func, t, label):
         t = _as_time(t)
         want = (self.size,) + t.shape
         try:
@@ -162,17 +173,27 @@ class FunctionBound(Bound):
             elif out.shape in ((), (self.size,)) and t.ndim > 0:
                 raise ValueError("not vectorized")
             out = np.broadcast_to(out, want) if out.shape != want else out
-        except (TypeError, ValueError):
-            flat = [np.atleast_1d(self._call(func, ti)) for ti in t.reshape(-1)]
+        except Exception:  # not vectorized (or failing): call once per time
+            flat = [self._call_once(func, ti, label) for ti in t.reshape(-1)]
             out = np.stack(flat, axis=-1).reshape(want) if flat else np.zeros(want)
         return np.array(out, dtype=float)
 
+    def _call_once(self, func, t, label):
+        """``func(t)`` for one scalar time, checked to be a number or a ``(size,)`` vector."""
+        out = np.atleast_1d(self._call(func, t, label))
+        if out.shape not in ((1,), (self.size,)):
+            raise ValueError(
+                f"{label}(t) must return a number or a vector of {self.size} entries, "
+                f"got an array of shape {out.shape} at t={float(t)!r}"
+            )
+        return np.broadcast_to(out, (self.size,))
+
     def value(self, t):
-        return self._evaluate(self.func, t)
+        return self._evaluate(self.func, t, self.name)
 
     def derivative(self, t):
         if self.dfunc is not None:
-            return self._evaluate(self.dfunc, t)
+            return self._evaluate(self.dfunc, t, f"d{self.name}")
         t = _as_time(t)
         h = self._STEP * np.maximum(1.0, np.abs(t))
         return (self.value(t + h) - self.value(t - h)) / (2.0 * h)
@@ -195,6 +216,11 @@ class Stacked(Bound):
 
     def derivative(self, t):
         return np.concatenate([p.derivative(t) for p in self.parts], axis=0)
+
+    def jet(self, t):
+        jets = [p.jet(t) for p in self.parts]
+        return (np.concatenate([j[0] for j in jets], axis=0),
+                np.concatenate([j[1] for j in jets], axis=0))
 
 
 def _common_size(*bounds):
@@ -223,6 +249,16 @@ class Sum(Bound):
     def derivative(self, t):
         return self._add("derivative", t)
 
+    def jet(self, t):
+        value, slope = self.terms[0].jet(t)
+        for term in self.terms[1:]:
+            v, d = term.jet(t)
+            value, slope = value + v, slope + d
+        if value.shape[0] != self.size:
+            shape = (self.size,) + np.shape(t)
+            value, slope = np.broadcast_to(value, shape).copy(), np.broadcast_to(slope, shape).copy()
+        return value, slope
+
 
 class Scaled(Bound):
     """``g(t) = c * h(t)`` for a number ``c``."""
@@ -238,12 +274,16 @@ class Scaled(Bound):
     def derivative(self, t):
         return self.factor * self.bound.derivative(t)
 
+    def jet(self, t):
+        value, slope = self.bound.jet(t)
+        return self.factor * value, self.factor * slope
+
 
 class Piecewise(Bound):
     """A C1 bound made of pieces: ``pieces[j]`` on ``[breaks[j-1], breaks[j])``.
 
     Example 7 of the paper uses ``2 cos(t) + 0.2`` on ``[0, 2 pi]`` and the
-    constant ``2.2`` afterwards: ``Piecewise([cosine(2, 1, 0.2), 2.2], [2*pi])``.
+    constant ``2.2`` afterwards: ``Piecewise([sinusoid(2, 1, 0.2, cos=True), 2.2], [2*pi])``.
 
     Parameters
     ----------
@@ -275,7 +315,7 @@ class Piecewise(Bound):
                 b = getattr(right, method)(tb)
                 if np.any(np.abs(a - b) > rtol * (1.0 + np.abs(a))):
                     raise ValueError(
-                        f"Piecewise bound is not C1 at t={tb!r}: the {what} jumps "
+                        f"Piecewise bound is not C1 at t={float(tb)!r}: the {what} jumps "
                         f"from {np.squeeze(a).tolist()!r} to {np.squeeze(b).tolist()!r}"
                     )
 
@@ -311,14 +351,16 @@ class SignSwitched(Bound):
         self.c_neg = as_finite_scalar("c_neg", c_neg)
         self.size = g.size
 
-    def _factor(self, t):
-        return np.where(self.g.value(t) > 0, self.c_pos, self.c_neg)
+    def jet(self, t):
+        g, dg = self.g.jet(t)
+        factor = np.where(g > 0, self.c_pos, self.c_neg)
+        return factor * g, factor * dg
 
     def value(self, t):
-        return self._factor(t) * self.g.value(t)
+        return self.jet(t)[0]
 
     def derivative(self, t):
-        return self._factor(t) * self.g.derivative(t)
+        return self.jet(t)[1]
 
 
 def as_bound(value, derivative=None, *, name="bound"):
@@ -348,6 +390,8 @@ def as_bound(value, derivative=None, *, name="bound"):
         )
     if callable(value):
         return FunctionBound(value, derivative, name=name)
+    if value is None:
+        raise TypeError(f"{name} must be a number, a vector, a callable g(t) or a Bound, got None")
     if derivative is not None:
         raise ValueError(f"a derivative was given for the constant {name}={value!r}")
     try:

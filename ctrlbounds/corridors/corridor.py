@@ -99,7 +99,11 @@ class Corridor:
 
     def evaluate(self, t):
         """Return ``(lower, upper, dlower, dupper)`` at `t` in one call."""
-        return self.lower(t), self.upper(t), self.dlower(t), self.dupper(t)
+        lo, dlo = self._lower.jet(t)
+        up, dup = self._upper.jet(t)
+        if lo.shape[0] != self.v or up.shape[0] != self.v:
+            lo, dlo, up, dup = (np.array(self._shape(a, t)) for a in (lo, dlo, up, dup))
+        return lo, up, dlo, dup
 
     @property
     def bounds(self):
@@ -147,14 +151,15 @@ class Corridor:
             if np.any(bad):
                 i, j = np.argwhere(bad)[0]
                 raise ValueError(
-                    f"{name} bound of channel {i} is not finite at t={t[j]!r}: {values[i, j]!r}"
+                    f"{name} bound of channel {i} is not finite at t={float(t[j])!r}: "
+                    f"{float(values[i, j])!r}"
                 )
         bad = lo >= up
         if np.any(bad):
             i, j = np.argwhere(bad)[0]
             raise ValueError(
-                f"corridor is empty: lower >= upper in channel {i} at t={t[j]!r} "
-                f"(lower={lo[i, j]!r}, upper={up[i, j]!r})"
+                f"corridor is empty: lower >= upper in channel {i} at t={float(t[j])!r} "
+                f"(lower={float(lo[i, j])!r}, upper={float(up[i, j])!r})"
             )
 
     def __repr__(self):

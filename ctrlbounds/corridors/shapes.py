@@ -19,11 +19,13 @@ Corridor builders (each returns a :class:`~ctrlbounds.corridors.corridor.Corrido
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._validation import as_finite_scalar, as_positive
 from .bounds import Bound, Piecewise, SignSwitched, as_bound
-from .corridor import Corridor
+from .corridor import DEFAULT_CHECK_TIMES, Corridor
 
 __all__ = [
     "exp_decay",
@@ -45,8 +47,14 @@ class _ExpDecay(Bound):
         return (self.a * np.exp(-self.k * t) + self.c)[np.newaxis]
 
     def derivative(self, t):
-        t = np.asarray(t, dtype=float)
-        return (-self.k * self.a * np.exp(-self.k * t))[np.newaxis]
+        return self.jet(t)[1]
+
+    def jet(self, t):
+        if isinstance(t, float):  # the simulator's hot path
+            e = math.exp(-self.k * t)
+            return np.array([self.a * e + self.c]), np.array([-self.k * self.a * e])
+        e = np.exp(-self.k * np.asarray(t, dtype=float))[np.newaxis]
+        return self.a * e + self.c, -self.k * self.a * e
 
     def __repr__(self):
         return f"exp_decay({self.a!r}, {self.k!r}, {self.c!r})"
@@ -62,9 +70,18 @@ class _Sinusoid(Bound):
         return (self.a * wave + self.c)[np.newaxis]
 
     def derivative(self, t):
-        t = np.asarray(t, dtype=float)
-        slope = -np.sin(self.w * t) if self.cos else np.cos(self.w * t)
-        return (self.a * self.w * slope)[np.newaxis]
+        return self.jet(t)[1]
+
+    def jet(self, t):
+        scalar = isinstance(t, float)  # the simulator's hot path
+        if scalar:
+            sin, cos = math.sin(self.w * t), math.cos(self.w * t)
+        else:
+            wt = self.w * np.asarray(t, dtype=float)[np.newaxis]
+            sin, cos = np.sin(wt), np.cos(wt)
+        wave, slope = (cos, -sin) if self.cos else (sin, cos)
+        value, deriv = self.a * wave + self.c, self.a * self.w * slope
+        return (np.array([value]), np.array([deriv])) if scalar else (value, deriv)
 
     def __repr__(self):
         kind = "cos" if self.cos else "sin"
@@ -144,6 +161,18 @@ def scaled_corridor(g, r_low, r_up, **kwargs):
     if not r_low < r_up:
         raise ValueError(f"scaled_corridor needs r_low < r_up, got r_low={r_low!r}, r_up={r_up!r}")
     g = as_bound(g, name="g")
+    # A sign change between two check times pinches the corridor shut at a time
+    # the corridor's own check (lower < upper at the check times) never sees.
+    times = kwargs.get("check_times")
+    times = DEFAULT_CHECK_TIMES if times is None else np.asarray(times, dtype=float).reshape(-1)
+    values = g.value(times)
+    flips = np.flatnonzero(np.any(values[:, :-1] * values[:, 1:] < 0, axis=0))
+    if flips.size:
+        j = flips[0]
+        raise ValueError(
+            f"g changes sign between t={float(times[j])!r} and t={float(times[j + 1])!r}: "
+            "the corridor r_low g < y < r_up g pinches shut where g = 0"
+        )
     return Corridor(SignSwitched(g, r_low, r_up), SignSwitched(g, r_up, r_low), **kwargs)
 
 
@@ -153,7 +182,10 @@ def initial_margin(corridor, g6, k0, **kwargs):
     Use it when ``y(0)`` is uncertain: the corridor is wider by ``g6`` at
     ``t = 0`` on both sides, and the extra room decays at rate ``k0``.
     """
+    if not isinstance(corridor, Corridor):
+        raise TypeError(f"corridor must be a ctrlbounds.Corridor, got {type(corridor).__name__}")
     g6 = as_positive("g6", g6, strict=False)
+    k0 = as_positive("k0", k0, strict=False)
     extra = exp_decay(g6, k0)
     lower, upper = corridor.bounds
     return Corridor(lower - extra, upper + extra, **kwargs)
@@ -168,7 +200,12 @@ def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, **kwar
     g5 = 0.8, k = 0.5``; the paper takes ``g0 = |y(0)| + 0.01``.
     """
     g0 = as_finite_scalar("g0", g0)
+    g1, g2, g3, g5 = (
+        as_finite_scalar(name, value)
+        for name, value in zip(("g1", "g2", "g3", "g5"), (g1, g2, g3, g5))
+    )
     g4 = g0 - 0.1 if g4 is None else as_finite_scalar("g4", g4)
+    k = as_positive("k", k, strict=False)
     upper = [exp_decay(g0 - g1, k, g1), sinusoid(g0 - g2, k, g4, cos=True)]
     lower = [exp_decay(g0 - g2, k, g3), sinusoid(1.0, k, g5, cos=True)]
     return Corridor(lower, upper, **kwargs)

@@ -85,7 +85,8 @@ class EpsTransform(Transform):
         y = self._as_channels("y", y, t)
         lo, up = self._bounds(t)
         width = up - lo
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # over: the last floats inside give |eps| beyond the float range (+/-inf).
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             p = (y - lo) / width
             q = (up - y) / width
             inside = (p > 0) & (q > 0)
@@ -109,12 +110,13 @@ class EpsTransform(Transform):
 
     def evaluate(self, eps, t):
         """``(Phi, dPhi/deps, dPhi/dt)`` sharing one evaluation of bounds and sigmoid."""
-        eps = self._as_channels("eps", eps, t)
+        if not (isinstance(eps, np.ndarray) and eps.shape == (self.v,) + np.shape(t)):
+            eps = self._as_channels("eps", eps, t)
         lo, up, dlo, dup = self.band.evaluate(t)
         width = up - lo
-        s, sc = self.sigmoid.s(eps), self.sigmoid.sc(eps)
+        s, sc, ds = self.sigmoid.jet(eps)
         y = np.where(eps >= 0, up - width * sc, lo + width * s)
-        return y, width * self.sigmoid.ds(eps), dlo * sc + dup * s
+        return y, width * ds, dlo * sc + dup * s
 
     def __repr__(self):
         return f"eps_transform({self.band!r}, sigmoid={self.sigmoid.name!r})"

@@ -62,6 +62,10 @@ class Sigmoid(abc.ABC):
         """Complement ``1 - s(eps)``."""
         return 1.0 - self.s(eps)
 
+    def jet(self, eps):
+        """``(s, 1 - s, ds)`` at once (the simulator calls this every step)."""
+        return self.s(eps), self.sc(eps), self.ds(eps)
+
     def inverse(self, p, q):
         """``eps`` with ``s(eps) = p`` and ``1 - s(eps) = q`` (``p, q > 0``)."""
         p = np.asarray(p, dtype=float)
@@ -130,6 +134,10 @@ class LogisticSigmoid(Sigmoid):
         eps = np.asarray(eps, dtype=float)
         return expit(eps) * expit(-eps)
 
+    def jet(self, eps):
+        s, sc = expit(eps), expit(-eps)
+        return s, sc, s * sc
+
     def inverse(self, p, q):
         return np.log(p) - np.log(q)
 
@@ -174,6 +182,7 @@ _CHECK_EPS = np.concatenate([-np.logspace(6, -3, 200), [0.0], np.logspace(-3, 6,
 def _check_sigmoid(sig):
     s = np.asarray(sig.s(_CHECK_EPS), dtype=float)
     ds = np.asarray(sig.ds(_CHECK_EPS), dtype=float)
+    at = _CHECK_EPS.tolist()  # Python floats: readable messages
     if s.shape != _CHECK_EPS.shape or ds.shape != _CHECK_EPS.shape:
         raise ValueError(
             f"sigmoid {sig!r} must be vectorized: s(eps) and ds(eps) of an array of "
@@ -182,18 +191,19 @@ def _check_sigmoid(sig):
     outside = ~((s >= 0) & (s <= 1))
     if np.any(outside):
         k = int(np.argmax(outside))
-        raise ValueError(f"sigmoid {sig!r} must map into (0, 1): s({_CHECK_EPS[k]!r}) = {s[k]!r}")
+        raise ValueError(f"sigmoid {sig!r} must map into (0, 1): s({at[k]!r}) = {float(s[k])!r}")
     falls = np.flatnonzero(np.diff(s) < 0)
     flat = np.flatnonzero(~(ds > 0) & (np.abs(_CHECK_EPS) < 30))
     if falls.size or flat.size:
         k = falls[0] if falls.size else flat[0]
         raise ValueError(
-            f"sigmoid {sig!r} is not increasing: s({_CHECK_EPS[k]!r}) = {s[k]!r}, "
-            f"s({_CHECK_EPS[k + 1]!r}) = {s[k + 1]!r}, ds({_CHECK_EPS[k]!r}) = {ds[k]!r}"
+            f"sigmoid {sig!r} is not increasing: s({at[k]!r}) = {float(s[k])!r}, "
+            f"s({at[k + 1]!r}) = {float(s[k + 1])!r}, ds({at[k]!r}) = {float(ds[k])!r}"
         )
     if not (s[0] < 1e-3 and s[-1] > 1 - 1e-3):
         raise ValueError(
-            f"sigmoid {sig!r} must tend to 0 and 1: s(-1e6) = {s[0]!r}, s(1e6) = {s[-1]!r}"
+            f"sigmoid {sig!r} must tend to 0 and 1: s(-1e6) = {float(s[0])!r}, "
+            f"s(1e6) = {float(s[-1])!r}"
         )
 
 

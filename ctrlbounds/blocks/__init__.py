@@ -1,0 +1,23 @@
+"""IO systems of the paper's sections 4-6: plants, the eps-transform, controllers."""
+
+from .closed_loop import ClosedLoopSpec, closed_loop
+from .controllers import output_feedback, state_feedback
+from .laws import LinearLaw
+from .models import PlantModel
+from .plants import linear_plant, plant_model, sector_plant
+from .relative_degree import relative_degree_feedback
+from .transform_block import transform_system
+
+__all__ = [
+    "ClosedLoopSpec",
+    "closed_loop",
+    "output_feedback",
+    "state_feedback",
+    "LinearLaw",
+    "PlantModel",
+    "linear_plant",
+    "plant_model",
+    "sector_plant",
+    "relative_degree_feedback",
+    "transform_system",
+]

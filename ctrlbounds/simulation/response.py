@@ -1,0 +1,81 @@
+"""Simulation results: a corridor-aware time response and the exit error."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+__all__ = ["CorridorResponse", "CorridorExit"]
+
+
+class CorridorResponse(ct.TimeResponseData):
+    """``control.TimeResponseData`` with the corridor along the trajectory.
+
+    Besides the named signals of python-control (``resp.outputs``,
+    ``resp.states``, ``resp.inputs``, indexing by label such as
+    ``resp.outputs['y[0]']``, ``resp.to_pandas()``), it holds:
+
+    Attributes
+    ----------
+    lower, upper : (v, M) ndarray
+        The corridor bounds at the response times.
+    margin : (v, M) ndarray
+        Distance of ``y`` to the nearer bound, per channel (exact: computed
+        from eps, not from the rounded y).
+    inside : bool
+        True when the output stayed strictly inside for the whole run.
+    min_margin : float
+        Smallest margin over channels and samples.
+    t_exit, exit_channel, exit_value : float, int, float or None
+        Where a run left its corridor (None when it did not).
+
+    Use :meth:`signal` for one group of outputs (``resp.signal("eps")``);
+    note that ``resp.y`` and ``resp.u`` are python-control's names for *all*
+    outputs and inputs.
+    """
+
+    def __init__(self, *args, lower, upper, margin, t_exit=None, exit_channel=None,
+                 exit_value=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lower = lower
+        self.upper = upper
+        self.margin = margin
+        self.t_exit = t_exit
+        self.exit_channel = exit_channel
+        self.exit_value = exit_value
+        self.inside = bool(t_exit is None and margin.size and np.all(margin > 0))
+        self.min_margin = float(np.min(margin)) if margin.size else float("nan")
+
+    def signal(self, prefix):
+        """Rows of the outputs whose label starts with ``prefix[``: ``(count, M)``."""
+        rows = [i for i, label in enumerate(self.output_labels) if label.startswith(prefix + "[")]
+        return np.asarray(self.outputs)[rows]
+
+
+class CorridorExit(ValueError):
+    """The output left its corridor during a simulation.
+
+    Attributes
+    ----------
+    t : float
+        Time of the exit.
+    channel : int
+        Output channel that left.
+    value : float
+        Output value at the exit (on the bound, to rounding).
+    lower, upper : float
+        The bounds of that channel at that time.
+    response : CorridorResponse
+        The response up to the exit.
+    """
+
+    def __init__(self, t, channel, value, lower, upper, response):
+        side = "upper" if abs(value - upper) <= abs(value - lower) else "lower"
+        super().__init__(
+            f"y[{channel}] left the corridor through its {side} bound at t={t:.9g}: "
+            f"y={value:.12g}, bounds ({lower:.12g}, {upper:.12g}); use on_exit='return' "
+            "to get the truncated response"
+        )
+        self.t, self.channel, self.value = t, channel, value
+        self.lower, self.upper = lower, upper
+        self.response = response
