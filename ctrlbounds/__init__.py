@@ -57,6 +57,7 @@ from .simulation import (
     simulate,
 )
 from .plotting import plot_corridor, plot_response
+from . import lmi
 
 __version__ = "0.1.0"
 
@@ -95,4 +96,5 @@ __all__ = [
     "simulate",
     "plot_corridor",
     "plot_response",
+    "lmi",
 ]

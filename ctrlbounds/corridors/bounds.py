@@ -20,6 +20,7 @@ without a derivative gets the central finite difference of
 from __future__ import annotations
 
 import abc
+import bisect
 import numbers
 
 import numpy as np
@@ -66,6 +67,19 @@ class Bound(abc.ABC):
         """Return ``(g(t), dg/dt(t))`` together (composites evaluate once)."""
         return self.value(t), self.derivative(t)
 
+    def compile(self):
+        """Return ``jet(t)`` for one float ``t``: ``(values, slopes)`` as tuples of floats.
+
+        The simulator calls the compiled jet at every right-hand-side
+        evaluation; the paper's shapes compile to plain ``math`` code.  The
+        default wraps :meth:`jet`.
+        """
+        def jet(t):
+            value, slope = self.jet(np.asarray(t, dtype=float))
+            return tuple(value.tolist()), tuple(slope.tolist())
+
+        return jet
+
     def __call__(self, t):
         return self.value(t)
 
@@ -110,8 +124,12 @@ class Constant(Bound):
         t = _as_time(t)
         return np.zeros((self.size,) + t.shape)
 
+    def compile(self):
+        values, slopes = tuple(self.c.tolist()), (0.0,) * self.size
+        return lambda t: (values, slopes)
+
     def __repr__(self):
-        return f"Constant({self.c.tolist() if self.size > 1 else self.c[0]!r})"
+        return f"Constant({self.c.tolist() if self.size > 1 else float(self.c[0])!r})"
 
 
 class FunctionBound(Bound):
@@ -217,6 +235,18 @@ class Stacked(Bound):
     def derivative(self, t):
         return np.concatenate([p.derivative(t) for p in self.parts], axis=0)
 
+    def compile(self):
+        parts = [p.compile() for p in self.parts]
+
+        def jet(t):
+            values, slopes = (), ()
+            for part in parts:
+                v, d = part(t)
+                values, slopes = values + v, slopes + d
+            return values, slopes
+
+        return jet
+
     def jet(self, t):
         jets = [p.jet(t) for p in self.parts]
         return (np.concatenate([j[0] for j in jets], axis=0),
@@ -249,6 +279,21 @@ class Sum(Bound):
     def derivative(self, t):
         return self._add("derivative", t)
 
+    def compile(self):
+        terms, size = [t.compile() for t in self.terms], self.size
+
+        def jet(t):
+            values, slopes = [0.0] * size, [0.0] * size
+            for term in terms:
+                v, d = term(t)
+                if len(v) == 1 and size > 1:
+                    v, d = v * size, d * size
+                values = [a + b for a, b in zip(values, v)]
+                slopes = [a + b for a, b in zip(slopes, d)]
+            return tuple(values), tuple(slopes)
+
+        return jet
+
     def jet(self, t):
         value, slope = self.terms[0].jet(t)
         for term in self.terms[1:]:
@@ -277,6 +322,15 @@ class Scaled(Bound):
     def jet(self, t):
         value, slope = self.bound.jet(t)
         return self.factor * value, self.factor * slope
+
+    def compile(self):
+        inner, c = self.bound.compile(), self.factor
+
+        def jet(t):
+            v, d = inner(t)
+            return tuple(c * x for x in v), tuple(c * x for x in d)
+
+        return jet
 
 
 class Piecewise(Bound):
@@ -337,6 +391,10 @@ class Piecewise(Bound):
     def derivative(self, t):
         return self._select("derivative", t)
 
+    def compile(self):
+        pieces, breaks = [p.compile() for p in self.pieces], self.breaks.tolist()
+        return lambda t: pieces[bisect.bisect_right(breaks, t)](t)
+
 
 class SignSwitched(Bound):
     """``g(t) * c_pos`` where ``g(t) > 0`` and ``g(t) * c_neg`` where ``g(t) < 0``.
@@ -361,6 +419,16 @@ class SignSwitched(Bound):
 
     def derivative(self, t):
         return self.jet(t)[1]
+
+    def compile(self):
+        inner, c_pos, c_neg = self.g.compile(), self.c_pos, self.c_neg
+
+        def jet(t):
+            g, dg = inner(t)
+            factors = [c_pos if x > 0 else c_neg for x in g]
+            return tuple(f * x for f, x in zip(factors, g)), tuple(f * x for f, x in zip(factors, dg))
+
+        return jet
 
 
 def as_bound(value, derivative=None, *, name="bound"):

@@ -56,6 +56,15 @@ class _ExpDecay(Bound):
         e = np.exp(-self.k * np.asarray(t, dtype=float))[np.newaxis]
         return self.a * e + self.c, -self.k * self.a * e
 
+    def compile(self):
+        a, k, c, exp = self.a, self.k, self.c, math.exp
+
+        def jet(t):
+            e = exp(-k * t)
+            return (a * e + c,), (-k * a * e,)
+
+        return jet
+
     def __repr__(self):
         return f"exp_decay({self.a!r}, {self.k!r}, {self.c!r})"
 
@@ -82,6 +91,16 @@ class _Sinusoid(Bound):
         wave, slope = (cos, -sin) if self.cos else (sin, cos)
         value, deriv = self.a * wave + self.c, self.a * self.w * slope
         return (np.array([value]), np.array([deriv])) if scalar else (value, deriv)
+
+    def compile(self):
+        a, w, c, use_cos, sin, cos = self.a, self.w, self.c, self.cos, math.sin, math.cos
+
+        def jet(t):
+            sn, cs = sin(w * t), cos(w * t)
+            wave, slope = (cs, -sn) if use_cos else (sn, cs)
+            return (a * wave + c,), (a * w * slope,)
+
+        return jet
 
     def __repr__(self):
         kind = "cos" if self.cos else "sin"

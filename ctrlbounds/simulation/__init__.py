@@ -1,8 +1,11 @@
 """Simulation: disturbance signals, the fused eps-coordinate simulator, responses."""
 
+from .batch_rk import BatchSolution, solve_batch
 from .response import CorridorExit, CorridorResponse
 from .signals import (
+    Constant,
     FunctionSignal,
+    SumSignal,
     MapSignal,
     PiecewiseConstant,
     Signal,
@@ -13,6 +16,10 @@ from .signals import (
 from .simulate import simulate
 
 __all__ = [
+    "BatchSolution",
+    "solve_batch",
+    "Constant",
+    "SumSignal",
     "CorridorExit",
     "CorridorResponse",
     "FunctionSignal",

@@ -51,6 +51,7 @@ class FusedLoop:
         self.Wz, self.Wy = W[:, : self.n - self.v], W[:, self.n - self.v:]
         self.nz = self.n - self.v
         self.size = self.nz + self.v + self.q
+        self.evaluate = self.phi.compile()
 
     # -- coordinates --------------------------------------------------------
     def initial_state(self, x0, xi0, t0):
@@ -94,7 +95,8 @@ class FusedLoop:
     def make_rhs(self, disturbance):
         """Return ``rhs(t, w)`` for :func:`scipy.integrate.solve_ivp`.
 
-        `disturbance` is a callable ``f(t) -> (l,)``.  Everything that does
+        `disturbance` is a callable ``f(t) -> (l,)`` (a signal's
+        :meth:`~ctrlbounds.simulation.signals.Signal.on_segment`).  Everything that does
         not depend on ``(t, w)`` is bound once here, so a call costs one
         evaluation of ``Phi`` and its derivatives, one of ``f`` and one
         matrix product.
@@ -102,7 +104,7 @@ class FusedLoop:
         H, MG = self._linear_map()
         nonlinearity, Wz, Wy = self.model.nonlinearity, self.Wz, self.Wy
         nz, v, size = self.nz, self.v, self.size
-        evaluate = self.phi.evaluate
+        evaluate = self.evaluate
         Ac, Bc = self.law.Ac, self.law.Bc
         no_f = np.zeros(0)
         has_f = self.model.l > 0

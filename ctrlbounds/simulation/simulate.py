@@ -153,7 +153,6 @@ def simulate(clsys, T, x0, f=None, *, method=None, rtol=None, atol=None, on_exit
 def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
     loop = FusedLoop(spec)
     n_plant = spec.plant.nstates
-    rhs = loop.make_rhs(signal)
     limit = saturation_limit(spec.transform, T[0], exit_margin)
     nz, v = loop.nz, loop.v
 
@@ -168,6 +167,7 @@ def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
         last = b == edges[-1]
         keep = T[(T >= a) & ((T <= b) if last else (T < b))]
         t_eval = np.union1d(keep, [b])
+        rhs = loop.make_rhs(signal.on_segment(a, b))
         sol = solve_ivp(rhs, (a, b), w, t_eval=t_eval, events=leaving, **options)
         if sol.status == 1:  # corridor exit
             exit_time = float(sol.t_events[0][0])

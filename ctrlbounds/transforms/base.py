@@ -59,6 +59,10 @@ class Transform(abc.ABC):
         """Return ``(Phi, dPhi/deps, dPhi/dt)`` at once (used by the simulator)."""
         return self.phi(eps, t), self.deps(eps, t), self.dt(eps, t)
 
+    def compile(self):
+        """Return a fast ``evaluate(eps, t)`` for one float ``t`` (default: :meth:`evaluate`)."""
+        return self.evaluate
+
     def margin(self, eps, t):
         """Distance of ``Phi(eps, t)`` to the nearer bound, per channel."""
         return self.band.margin(self.phi(eps, t), t)

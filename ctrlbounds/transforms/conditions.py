@@ -13,6 +13,13 @@ The conditions of section 3 on ``y = Phi(eps, t)``:
 
 A grid can refute a condition but never prove it for all ``t >= 0``: the
 report says what was checked where.
+
+Far out in eps, on a corridor narrow compared with its distance from 0, the
+float ``y = Phi(eps, t)`` rounds onto a bound although Phi is strictly inside
+(e.g. ``49.99 < y < 50.01`` with the logistic sigmoid at ``eps = -30``).  So
+(a) uses the transform's own :meth:`~ctrlbounds.Transform.margin` (exact for
+:class:`~ctrlbounds.EpsTransform`), (b) is checked where the float ``y`` is
+strictly inside, and the finite differences allow for the rounding of ``y``.
 """
 
 from __future__ import annotations
@@ -124,7 +131,7 @@ def check_conditions(phi, t, eps=None, **kwargs):
         ok=not failures,
         conditions=conditions,
         failures=failures,
-        min_margin=worst(np.min, np.minimum(mesh.y - mesh.lo, mesh.up - mesh.y)),
+        min_margin=worst(np.min, mesh.margin),
         max_roundtrip_error=worst(np.max, mesh.roundtrip_error()),
         min_deps=worst(np.min, mesh.d_eps),
         max_abs_dt=worst(np.max, np.abs(mesh.d_t)),
@@ -145,6 +152,11 @@ class _Mesh:
             self.lo, self.up = phi.band.lower(self.T), phi.band.upper(self.T)
             self.d_eps = phi.deps(self.eps, self.T)
             self.d_t = phi.dt(self.eps, self.T)
+            # The transform's own margin (exact for EpsTransform): far out, the float y
+            # may round onto a bound although Phi is strictly inside.
+            self.margin = phi.margin(self.eps, self.T)
+        # Points where y, as a float, is strictly inside and so can be inverted.
+        self.resolved = (self.y > self.lo) & (self.y < self.up)
 
     def roundtrip_error(self):
         back = self.phi.inverse(self.y, self.T)
@@ -164,8 +176,7 @@ class _Mesh:
 
 
 def _check_inside(m):
-    margin = np.minimum(m.y - m.lo, m.up - m.y)
-    bad = ~(margin > 0)
+    bad = ~(m.margin > 0)
     if bad.any():
         return m.first(bad, "(a) Phi is not strictly inside the corridor",
                        lambda i, j: f"Phi={m.y[i, j]:.6g} not in ({m.lo[i, j]:.6g}, {m.up[i, j]:.6g})")
@@ -176,12 +187,16 @@ def _check_inverse(m, rtol):
     err = m.roundtrip_error()
     # y is a float: near a bound it resolves eps only to ulp(y) / (dPhi/deps).
     resolution = 4 * np.spacing(np.abs(m.y) + np.abs(m.lo) + np.abs(m.up)) / m.d_eps
-    bad = ~(err <= rtol + resolution / (1.0 + np.abs(m.eps)))
+    # (a) reports points that are not resolved; they cannot be inverted in floats.
+    bad = m.resolved & ~(err <= rtol + resolution / (1.0 + np.abs(m.eps)))
     if bad.any():
         return m.first(bad, "(b) the inverse does not round-trip",
                        lambda i, j: f"relative error {err[i, j]:.6g}")
-    curve = m.y.reshape(m.phi.v, m.t.size, m.grid.size)
-    rises = np.diff(curve, axis=2) > 0
+    shape = (m.phi.v, m.t.size, m.grid.size)
+    curve, resolved = m.y.reshape(shape), m.resolved.reshape(shape)
+    step = np.diff(curve, axis=2)
+    both = resolved[:, :, 1:] & resolved[:, :, :-1]
+    rises = np.where(both, step > 0, step >= 0)
     if not rises.all():
         i, a, b = np.argwhere(~rises)[0]
         return (f"(b) Phi is not strictly increasing in channel {i} at t={m.t[a]:.6g} "
@@ -191,7 +206,10 @@ def _check_inverse(m, rtol):
 
 def _check_deps(m, rtol):
     fd = m.central_difference(in_time=False)
-    tol = rtol * np.abs(fd) + 1e-9 * np.abs(m.up - m.lo)
+    # plus the rounding noise of the difference quotient, ulp(y) / h
+    h = 1e-6 * np.maximum(1.0, np.abs(m.eps))
+    noise = 4 * np.spacing(np.abs(m.y) + np.abs(m.lo) + np.abs(m.up)) / h
+    tol = rtol * np.abs(fd) + 1e-9 * np.abs(m.up - m.lo) + noise
     bad = ~np.isfinite(m.d_eps) | ~(np.abs(m.d_eps - fd) <= tol)
     if bad.any():
         return m.first(bad, "(c) dPhi/deps is not a continuous derivative of Phi",

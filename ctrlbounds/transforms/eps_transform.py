@@ -118,6 +118,36 @@ class EpsTransform(Transform):
         y = np.where(eps >= 0, up - width * sc, lo + width * s)
         return y, width * ds, dlo * sc + dup * s
 
+    def compile(self):
+        """Return ``evaluate(eps, t)`` for a ``(v,)`` eps and one float t.
+
+        Same values as :meth:`evaluate`, computed channel by channel with
+        the compiled bounds and the sigmoid's scalar jet: the simulator's
+        right-hand side calls it at every step.
+        """
+        lower, upper = (b.compile() for b in self.band.bounds)
+        jet, v = self.sigmoid.scalar_jet, self.v
+        empty = np.empty
+
+        def evaluate(eps, t):
+            lo, dlo = lower(t)
+            up, dup = upper(t)
+            if len(lo) < v:
+                lo, dlo = lo * v, dlo * v
+            if len(up) < v:
+                up, dup = up * v, dup * v
+            y, d_eps, d_t = empty(v), empty(v), empty(v)
+            for i in range(v):
+                e = float(eps[i])
+                s, sc, ds = jet(e)
+                width = up[i] - lo[i]
+                y[i] = up[i] - width * sc if e >= 0 else lo[i] + width * s
+                d_eps[i] = width * ds
+                d_t[i] = dlo[i] * sc + dup[i] * s
+            return y, d_eps, d_t
+
+        return evaluate
+
     def __repr__(self):
         return f"eps_transform({self.band!r}, sigmoid={self.sigmoid.name!r})"
 
@@ -143,8 +173,8 @@ def eps_transform(band, sigmoid="logistic", **kwargs):
     --------
     >>> import ctrlbounds as cb
     >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0), sigmoid="logistic")
-    >>> float(phi.phi(0.0, 0.0)[0]), float(phi.inverse(0.5, 0.0)[0])  # ln(1.5/0.5)
-    (0.0, 1.0986122886681098)
+    >>> float(phi.phi(0.0, 0.0)[0]), round(float(phi.inverse(0.5, 0.0)[0]), 12)  # ln(1.5/0.5)
+    (0.0, 1.098612288668)
     """
     reject_unknown_kwargs("eps_transform", kwargs)
     return EpsTransform(band, sigmoid)

@@ -24,6 +24,7 @@ transform exact right up to the bounds.
 from __future__ import annotations
 
 import abc
+import math
 
 import numpy as np
 from scipy.special import expit
@@ -65,6 +66,11 @@ class Sigmoid(abc.ABC):
     def jet(self, eps):
         """``(s, 1 - s, ds)`` at once (the simulator calls this every step)."""
         return self.s(eps), self.sc(eps), self.ds(eps)
+
+    def scalar_jet(self, eps):
+        """:meth:`jet` for one float, returning floats (the simulator's hot path)."""
+        s, sc, ds = self.jet(np.asarray(eps, dtype=float))
+        return float(s), float(sc), float(ds)
 
     def inverse(self, p, q):
         """``eps`` with ``s(eps) = p`` and ``1 - s(eps) = q`` (``p, q > 0``)."""
@@ -109,6 +115,11 @@ class RationalSigmoid(Sigmoid):
     def ds(self, eps):
         return 0.5 / (1.0 + np.abs(np.asarray(eps, dtype=float))) ** 2
 
+    def scalar_jet(self, eps):
+        r = 1.0 / (1.0 + abs(eps))
+        small = 0.5 * r
+        return (1.0 - small, small, small * r) if eps >= 0 else (small, 1.0 - small, small * r)
+
     def inverse(self, p, q):
         p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
         return (p - q) / (2.0 * np.minimum(p, q))
@@ -138,6 +149,12 @@ class LogisticSigmoid(Sigmoid):
         s, sc = expit(eps), expit(-eps)
         return s, sc, s * sc
 
+    def scalar_jet(self, eps):
+        e = math.exp(-abs(eps)) if abs(eps) < 745.0 else 0.0
+        small, big = e / (1.0 + e), 1.0 / (1.0 + e)
+        s, sc = (big, small) if eps >= 0 else (small, big)
+        return s, sc, s * sc
+
     def inverse(self, p, q):
         return np.log(p) - np.log(q)
 
@@ -162,6 +179,10 @@ class ExponentialSigmoid(Sigmoid):
 
     def ds(self, eps):
         return 0.5 * np.exp(-np.abs(np.asarray(eps, dtype=float)))
+
+    def scalar_jet(self, eps):
+        half = 0.5 * math.exp(-abs(eps)) if abs(eps) < 745.0 else 0.0
+        return (1.0 - half, half, half) if eps >= 0 else (half, 1.0 - half, half)
 
     def inverse(self, p, q):
         p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
