@@ -403,9 +403,15 @@ class FunctionSignal(Signal):
 
     def on_segment(self, t0, t1):
         func, size = self.func, self.size
+        try:  # most vectorized callables also take a float: much faster
+            probe = np.asarray(func(float(t0)), dtype=float)
+            scalar_ok = probe.size == size and np.allclose(
+                probe.reshape(size), self.sample(np.array([float(t0)]))[:, 0])
+        except Exception:  # noqa: BLE001 - fall back to the array call
+            scalar_ok = False
 
         def at(t):
-            out = np.asarray(func(np.array([t])), dtype=float)
+            out = np.asarray(func(t if scalar_ok else np.array([t])), dtype=float)
             return out.reshape(size) if out.size == size else np.broadcast_to(out, (size,))
 
         return at

@@ -154,32 +154,19 @@ def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
     loop = FusedLoop(spec)
     n_plant = spec.plant.nstates
     limit = saturation_limit(spec.transform, T[0], exit_margin)
-    nz, v = loop.nz, loop.v
-
-    def leaving(t, w):
-        return float(np.min(limit - np.abs(w[nz:nz + v])))
-
-    leaving.terminal, leaving.direction = True, -1
     w = loop.initial_state(X0[:n_plant], X0[n_plant:], T[0])
     times, states, exit_time = [], [], None
     edges = _segments(T, signal)
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
         keep = T[(T >= a) & ((T <= b) if last else (T < b))]
-        t_eval = np.union1d(keep, [b])
         rhs = loop.make_rhs(signal.on_segment(a, b))
-        sol = solve_ivp(rhs, (a, b), w, t_eval=t_eval, events=leaving, **options)
-        if sol.status == 1:  # corridor exit
-            exit_time = float(sol.t_events[0][0])
+        sol = _integrate_segment(loop, rhs, (a, b), w, np.union1d(keep, [b]), options, limit)
+        if sol.status != 0:  # corridor exit (1), or a failure while eps blew up (-1)
+            exit_time = float(sol.t_events[0][0]) if sol.status == 1 else _failure_time(rhs, a, b, w, options)
             inside = sol.t < exit_time
             times += [sol.t[inside], [exit_time]]
-            states += [sol.y[:, inside], sol.y_events[0][:1].T]
-            break
-        if sol.status < 0:
-            exit_time = _failure_time(rhs, a, b, w, options)
-            _raise_unless_exit(loop, sol, exit_time, limit)
-            times.append(sol.t)
-            states.append(sol.y)
+            states += [sol.y[:, inside], sol.y_events[0][:1].T if sol.status == 1 else sol.y[:, -1:]]
             break
         mask = np.isin(sol.t, keep)
         times.append(sol.t[mask])
@@ -189,22 +176,64 @@ def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
     wtraj = np.concatenate(states, axis=1)
     x, y, u, eps, xi = loop.signals(t, wtraj)
     margin = spec.transform.margin(eps, t)
+    channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
     return _response(clsys, spec, t, np.vstack([x, xi]), y, u, eps, signal, margin,
-                     exit_time, None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit)))
+                     exit_time, channel)
+
+
+def _integrate_segment(loop, rhs, span, w, t_eval, options, limit):
+    """Integrate one segment; locate a corridor exit only where one may be.
+
+    A terminal event costs about as much per step as the right-hand side
+    itself, so the first pass runs without it and only records whether any
+    evaluated state (accepted or trial) had ``|eps_i| > limit_i``.  Only
+    then is the segment integrated again with the event, which finds the
+    exit time to the solver's accuracy (or shows the alarm was a rejected
+    trial step).
+    """
+    lo, hi = loop.nz, loop.nz + loop.v
+    bounds = list(zip(range(lo, hi), limit.tolist()))
+    alarm = []
+
+    def watched(t, state):
+        for k, lim in bounds:
+            if not -lim < state[k] < lim:
+                alarm.append(t)
+                break
+        return rhs(t, state)
+
+    # Trial states far beyond the exit threshold overflow; the solver rejects them.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        sol = solve_ivp(watched, span, w, t_eval=t_eval, **options)
+    if sol.status == 0 and not alarm:
+        return sol
+
+    def leaving(t, state):
+        return float(np.min(limit - np.abs(state[lo:hi])))
+
+    leaving.terminal, leaving.direction = True, -1
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        sol = solve_ivp(rhs, span, w, t_eval=t_eval, events=leaving, **options)
+    if sol.status < 0:
+        _raise_unless_exit(loop, sol, limit)
+    return sol
 
 
 def _failure_time(rhs, a, b, w, options):
-    sol = solve_ivp(rhs, (a, b), w, dense_output=False, **options)
+    """Last time reached by a failing solve (t_eval hides it)."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        sol = solve_ivp(rhs, (a, b), w, **options)
     return float(sol.t[-1])
 
 
-def _raise_unless_exit(loop, sol, t_fail, limit):
+def _raise_unless_exit(loop, sol, limit):
     """A solver failure while |eps| blows up is an exit; anything else is an error."""
-    _, eps, _ = loop.split(sol.y[:, -1]) if sol.y.size else (None, np.zeros(loop.v), None)
+    eps = loop.split(sol.y[:, -1])[1] if sol.y.size else np.zeros(loop.v)
     if not np.any(np.abs(eps) > 0.5 * limit):
         raise RuntimeError(
-            f"the integrator failed at t={t_fail:.9g} while the output was inside the "
-            f"corridor: {sol.message}; try method='Radau' or looser tolerances"
+            f"the integrator failed while the output was inside the corridor "
+            f"(last output t={sol.t[-1] if sol.t.size else float('nan'):.9g}): {sol.message}; "
+            "try method='Radau' or looser tolerances"
         )
 
 
