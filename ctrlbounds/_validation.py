@@ -18,7 +18,17 @@ __all__ = [
     "as_positive",
     "as_time_grid",
     "reject_unknown_kwargs",
+    "frozen_array",
 ]
+
+
+def frozen_array(value, dtype=float):
+    """A read-only copy of `value` (None stays None), for frozen result dataclasses."""
+    if value is None:
+        return None
+    arr = np.array(value, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
 
 
 def reject_unknown_kwargs(func_name, kwargs):

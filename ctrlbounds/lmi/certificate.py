@@ -31,6 +31,9 @@ from typing import Optional
 
 import numpy as np
 
+from .._validation import frozen_array as _frozen
+
+
 __all__ = ["Certificate", "STATUSES", "map_status"]
 
 #: Every value :attr:`Certificate.status` can take.
@@ -70,13 +73,6 @@ def map_status(cvxpy_status):
     """
     return _CVXPY_STATUS.get(str(cvxpy_status), "solver_error")
 
-
-def _frozen(value):
-    if value is None:
-        return None
-    arr = np.array(value, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)

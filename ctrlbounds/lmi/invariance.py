@@ -31,7 +31,7 @@ from typing import Optional
 
 import numpy as np
 
-from .._validation import as_positive, as_vector, reject_unknown_kwargs
+from .._validation import as_positive, as_vector, frozen_array as _frozen, reject_unknown_kwargs
 from ._inputs import analysis_matrices, convention_sign, gains, plant_model, theta_floor
 from .certificate import STATUSES
 from .extended import _blocks
@@ -39,15 +39,9 @@ from .region import box_vertices
 from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, check_solution, solve_sdp
 from .theorem3 import _problem, theorem3_matrix
 
+
 __all__ = ["InvarianceCertificate", "certify_invariance"]
 
-
-def _frozen(value):
-    if value is None:
-        return None
-    arr = np.array(value, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)

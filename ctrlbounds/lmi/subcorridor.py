@@ -22,20 +22,13 @@ from typing import Optional
 
 import numpy as np
 
-from .._validation import as_time_grid, reject_unknown_kwargs
+from .._validation import as_time_grid, frozen_array, reject_unknown_kwargs
+
 
 __all__ = ["SubCorridor", "ThetaBounds", "sub_corridor", "theta_bounds"]
 
 #: Largest |eps| searched (the transforms are exact and warning-free up to 700).
 EPS_CAP = 700.0
-
-
-def _frozen(value):
-    if value is None:
-        return None
-    arr = np.array(value)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +60,7 @@ class SubCorridor:
 
     def __post_init__(self):
         for name in ("t", "lower", "upper", "n_lower", "n_upper", "covered", "theta_max"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, frozen_array(getattr(self, name), dtype=None))
 
     @property
     def all_covered(self):
@@ -102,7 +95,7 @@ class ThetaBounds:
 
     def __post_init__(self):
         for name in ("floor", "need"):
-            object.__setattr__(self, name, _frozen(np.asarray(getattr(self, name), float)))
+            object.__setattr__(self, name, frozen_array(np.asarray(getattr(self, name), float), dtype=None))
 
 
 def _theta(phi, eps, t):

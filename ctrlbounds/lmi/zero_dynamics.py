@@ -31,18 +31,11 @@ from typing import Optional
 import numpy as np
 import scipy.linalg
 
-from .._validation import as_matrix, as_positive, reject_unknown_kwargs
+from .._validation import as_matrix, as_positive, frozen_array, reject_unknown_kwargs
 from ._inputs import plant_model
 
+
 __all__ = ["ZeroDynamicsGain", "zero_dynamics_gain"]
-
-
-def _frozen(value):
-    if value is None:
-        return None
-    arr = np.array(value)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,7 +67,7 @@ class ZeroDynamicsGain:
 
     def __post_init__(self):
         for name in ("T", "matrix", "eigenvalues", "zeros"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, frozen_array(getattr(self, name), dtype=None))
 
 
 def zero_dynamics_gain(plant, *, T=None, rate=1.0, **kwargs):
