@@ -1,0 +1,116 @@
+"""Command line: ``python -m ctrlbounds reproduce [--out DIR] [--seed N] [--horizon T]``.
+
+``reproduce`` simulates every example of the paper, writes one PNG per
+figure, ``summary.csv`` and ``gamma.csv`` into ``--out`` and prints the
+tables (:func:`ctrlbounds.paper.reproduce.reproduce`).
+
+Exit status: 0 when every run stayed inside its corridor, 1 when one left
+it (the message names the run), 2 for bad arguments (argparse convention:
+a negative horizon, a folder that cannot be written, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import pathlib
+import sys
+import tempfile
+
+__all__ = ["build_parser", "main"]
+
+
+def _horizon(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}")
+    return value
+
+
+def _seed(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(
+            f"must be >= 0 (numpy seeds are non-negative), got {value}")
+    return value
+
+
+def _jobs(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def build_parser():
+    """The ``argparse`` parser of ``python -m ctrlbounds``."""
+    parser = argparse.ArgumentParser(
+        prog="python -m ctrlbounds",
+        description="ctrlbounds: Furtat's output-corridor control for python-control.",
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    rep = commands.add_parser(
+        "reproduce", help="simulate the paper's examples and write its figures",
+        description=("Simulate Examples 5-7 of the paper, write one PNG per figure, "
+                     "summary.csv and gamma.csv into --out, and print the tables. "
+                     "Exit status 1 if a run leaves its corridor."),
+    )
+    rep.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reproduction"),
+                     help="output folder, created if missing (default: ./reproduction)")
+    rep.add_argument("--seed", type=_seed, default=0,
+                     help="seed of the band-limited white noise of (2_10) (default: 0)")
+    rep.add_argument("--horizon", type=_horizon, default=20.0,
+                     help="simulated time of every run in seconds (default: 20)")
+    rep.add_argument("--jobs", type=_jobs, default=None,
+                     help="worker processes (default: min(2, number of cores))")
+    rep.add_argument("--no-progress", dest="progress", action="store_false",
+                     help="do not show progress bars")
+    return parser
+
+
+def _check_writable(parser, out):
+    """``parser.error`` (exit status 2) unless `out` can be created and written."""
+    if out.exists() and not out.is_dir():
+        parser.error(f"argument --out: {str(out)!r} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
+            pass
+    except OSError as exc:
+        parser.error(f"argument --out: cannot write to {str(out)!r}: {exc.strerror or exc}")
+    if not os.access(out, os.W_OK):
+        parser.error(f"argument --out: {str(out)!r} is not writable")
+
+
+def main(argv=None):
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _check_writable(parser, args.out)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ctrlbounds.paper.reproduce import reproduce
+
+    result = reproduce(args.out, seed=args.seed, horizon=args.horizon, jobs=args.jobs,
+                       progress=args.progress)
+    if not result.ok:
+        names = ", ".join(f"{row.run} (at t={row.t_end:.6g})" for row in result.failures)
+        print(f"error: {len(result.failures)} run(s) left their corridor: {names}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
