@@ -208,11 +208,13 @@ def example5_disturbance(*, seed=0, horizon=HORIZON):
 
     Returns
     -------
-    MapSignal
+    SumSignal
+        A smooth part plus a held part; the saturation is applied once to
+        the held samples, so each segment of the integration sees a constant.
     """
     noise = cb.band_limited_white_noise(0.1, 0.1, _horizon(horizon), seed=seed)
-    return cb.simulation.MapSignal(
-        lambda t, b: 0.1 + np.sin(3 * t) + cb.saturate(b[0] / 0.3), noise)
+    smooth = cb.simulation.FunctionSignal(lambda t: 0.1 + np.sin(3 * t), size=1)
+    return smooth + noise.map(lambda d: cb.saturate(d / 0.3))
 
 
 def example5(variant="2_9", *, disturbance="2_10", x0=EX5_X0, seed=0, horizon=HORIZON):
