@@ -178,6 +178,19 @@ def median_time(func, repeats):
     return statistics.median(times), result
 
 
+def median_times(funcs, repeats):
+    """Median wall time of each function, the runs interleaved so that a change
+    of machine load during the benchmark hits all of them alike."""
+    times = [[] for _ in funcs]
+    results = [None] * len(funcs)
+    for _ in range(repeats):
+        for k, func in enumerate(funcs):
+            start = time.perf_counter()
+            results[k] = func()
+            times[k].append(time.perf_counter() - start)
+    return [statistics.median(t) for t in times], results
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -190,8 +203,9 @@ def main(argv=None):
     for name, build in (("Example 5", example5), ("Example 6", example6), ("Example 7", example7)):
         clsys, w0, make_rhs, y_of, n_plant = build()
         x0 = w0[:n_plant]
-        t_cb, resp = median_time(lambda: cb.simulate(clsys, T, x0, f), args.repeats)
-        t_base, W = median_time(lambda: integrate_segments(make_rhs, w0, segments), args.repeats)
+        (t_cb, t_base), (resp, W) = median_times(
+            [lambda: cb.simulate(clsys, T, x0, f), lambda: integrate_segments(make_rhs, w0, segments)],
+            args.repeats)
         gap = float(np.max(np.abs(resp.signal("y") - y_of(W))))
         t_ct, _ = median_time(
             lambda: ct.input_output_response(clsys, T, smooth(T), x0, solve_ivp_method=OPTIONS["method"],
