@@ -127,7 +127,7 @@ def as_time_grid(name, value):
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
         raise ValueError(
-            f"{name} must be strictly increasing: {name}[{k}]={arr[k]!r} "
-            f"is followed by {name}[{k + 1}]={arr[k + 1]!r}"
+            f"{name} must be strictly increasing: {name}[{k}]={float(arr[k])!r} "
+            f"is followed by {name}[{k + 1}]={float(arr[k + 1])!r}"
         )
     return arr

@@ -58,6 +58,31 @@ def _count(labels, prefix):
     return sum(1 for label in labels if label.startswith(prefix + "["))
 
 
+def _check_wiring(plant, ctrl, v):
+    """Raise ``ValueError`` unless every controller input and plant input ``u[i]`` has a source.
+
+    ``ct.interconnect`` only warns about an unconnected input and then feeds
+    it zero; a state feedback on a :func:`~ctrlbounds.sector_plant` (whose
+    state is unmeasured) would silently run open loop in x.
+    """
+    provided = set(plant.output_labels) | set(_labels("eps", v))
+    missing = [lab for lab in ctrl.input_labels if lab not in provided]
+    if missing:
+        hint = (" (the plant does not output its state: a sector_plant's x is unmeasured, "
+                "use cb.output_feedback)" if any(lab.startswith("x[") for lab in missing) else "")
+        raise ValueError(
+            f"the controller {ctrl.name!r} reads {missing}, which neither the plant nor the "
+            f"transform provides{hint}; the plant outputs {list(plant.output_labels)}"
+        )
+    unfed = [lab for lab in plant.input_labels
+             if lab.startswith("u[") and lab not in ctrl.output_labels]
+    if unfed:
+        raise ValueError(
+            f"the plant's inputs {unfed} are not outputs of the controller {ctrl.name!r} "
+            f"(it outputs {list(ctrl.output_labels)})"
+        )
+
+
 def closed_loop(plant, phi, ctrl, name=None, **kwargs):
     """Closed loop of a plant, the eps-transform and a controller.
 
@@ -83,6 +108,12 @@ def closed_loop(plant, phi, ctrl, name=None, **kwargs):
         Inputs ``f[j]``; outputs ``y[k]``, ``u[i]``, ``eps[k]``; attribute
         ``spec`` (:class:`ClosedLoopSpec`).
 
+    Raises
+    ------
+    ValueError
+        If the sizes of the blocks disagree, or a controller input (or a
+        plant input ``u[i]``) would be left unconnected.
+
     Notes
     -----
     The ctrlbounds blocks take no ``params``: their matrices are fixed when
@@ -104,6 +135,7 @@ def closed_loop(plant, phi, ctrl, name=None, **kwargs):
     names = [plant.name, ctrl.name, "transform"]
     if len(set(names)) < 3:
         raise ValueError(f"plant, controller and transform need distinct names, got {names}")
+    _check_wiring(plant, ctrl, v)
     clsys = ct.interconnect(
         [plant, transform_system(phi, name="transform"), ctrl],
         inplist=_labels("f", l_in), inputs=_labels("f", l_in),

@@ -123,6 +123,8 @@ def sector_plant(A, G, nonlinearity, B, L, D=None, C=None, name="plant", **kwarg
             f"nonlinearity(x, t) must return {model.k} values (the columns of G), "
             f"got shape {out.shape}"
         )
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"nonlinearity(x, t) must be finite, got {out.tolist()} at x = 0, t = 0")
     return _build(model, name, with_state_outputs=False)
 
 

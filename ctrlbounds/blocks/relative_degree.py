@@ -37,22 +37,24 @@ def nominal_polynomials(nominal):
     highest power first.
     """
     if isinstance(nominal, ct.StateSpace):
-        tf = ct.ss2tf(nominal)
+        data = [nominal.A, nominal.B, nominal.C, nominal.D]
     elif isinstance(nominal, ct.TransferFunction):
-        tf = nominal
+        data = [c for rows in (nominal.num, nominal.den) for row in rows for c in row]
     else:
         raise TypeError(
             f"nominal must be a control.StateSpace or control.TransferFunction, "
             f"got {type(nominal).__name__}"
         )
+    # Checked first: the conversions below fail with a bare LinAlgError on NaN.
+    if not all(np.all(np.isfinite(np.asarray(c, dtype=float))) for c in data):
+        raise ValueError("nominal must have finite coefficients, got NaN or inf")
+    tf = ct.ss2tf(nominal) if isinstance(nominal, ct.StateSpace) else nominal
     if tf.ninputs != 1 or tf.noutputs != 1:
         raise ValueError(f"nominal must be SISO, got {tf.noutputs} outputs x {tf.ninputs} inputs")
     if not tf.isctime():
         raise ValueError("nominal must be a continuous-time model")
     tf = ct.minreal(tf, verbose=False)
     num, den = _trim(tf.num[0][0]), _trim(tf.den[0][0])
-    if not np.all(np.isfinite(num)) or not np.all(np.isfinite(den)):
-        raise ValueError("nominal has non-finite coefficients")
     if np.allclose(num, 0):
         raise ValueError("nominal has a zero transfer function R(p) = 0")
     lead = den[0]

@@ -60,6 +60,8 @@ def _initial_states(clsys, x0, n_plant):
         return np.concatenate([x0, np.zeros(n_total - n_plant)])
     if x0.size == n_total:
         return x0
+    if n_total == n_plant:
+        raise ValueError(f"x0 must have {n_plant} entries (the plant's state), got {x0.size}")
     raise ValueError(
         f"x0 must have {n_plant} entries (the plant's state) or {n_total} (plant and "
         f"controller states), got {x0.size}"
@@ -135,6 +137,8 @@ def simulate(clsys, T, x0, f=None, *, method=None, rtol=None, atol=None, on_exit
         "max_step": max_step,
     }
     n_f = sum(1 for lab in clsys.input_labels if lab.startswith("f["))
+    if n_f == 0 and f is not None:  # as_signal would broadcast a scalar to nothing
+        raise ValueError("f was given but the plant has no disturbance input (it was built without D)")
     signal = as_signal(f, n_f)
     n_plant = spec.plant.nstates
     X0 = _initial_states(clsys, x0, n_plant)
@@ -243,11 +247,23 @@ def _general_y0(clsys, X0, signal, T):
     return np.asarray(out)[: clsys.spec.transform.v]
 
 
-def _held_inputs(signal, times, b):
-    values = signal.sample(times)
-    if values.shape[1] and times[-1] == b:
-        values[:, -1] = signal(np.nextafter(b, -np.inf))
-    return values
+def _with_source(clsys, signal, hold):
+    """`clsys` fed by a source block evaluating `signal` exactly.
+
+    ``ct.input_output_response`` interpolates sampled inputs linearly, which
+    smears the smooth part of a disturbance (``sin(3t)`` of (2_10) sampled
+    every 0.01 s is off by 1e-4).  The source is clamped to ``hold["end"]``
+    (just before the segment's end), so a held value never leaks across
+    its jump.
+    """
+    if not signal.size:
+        return clsys
+    source = ct.nlsys(
+        None, lambda t, x, u, params: signal(min(t, hold["end"])), inputs=0,
+        outputs=list(clsys.input_labels), name="disturbance",
+    )
+    return ct.interconnect([clsys, source], inplist=[], outlist=clsys.output_labels,
+                           outputs=clsys.output_labels)
 
 
 def _run_general(clsys, spec, T, X0, signal, options, exit_margin):
@@ -255,12 +271,15 @@ def _run_general(clsys, spec, T, X0, signal, options, exit_margin):
     times, outs, states = [], [], []
     X = X0
     solver = {key: options[key] for key in ("rtol", "atol", "max_step")}
+    hold = {"end": edges[-1]}
+    system = _with_source(clsys, signal, hold)
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
+        hold["end"] = b if last else np.nextafter(b, -np.inf)
         keep = T[(T >= a) & ((T <= b) if last else (T < b))]
         grid = np.union1d(np.union1d(keep, [a]), [b])
         resp = ct.input_output_response(
-            clsys, grid, _held_inputs(signal, grid, b), X, return_states=True,
+            system, grid, np.zeros((0, grid.size)), X, return_states=True,
             solve_ivp_method=options["method"], solve_ivp_kwargs=solver,
         )
         mask = np.isin(grid, keep)
