@@ -203,13 +203,16 @@ def _integrate_segment(loop, rhs, span, w, t_eval, options, limit):
         for k, lim in bounds:
             if not -lim < state[k] < lim:
                 alarm.append(t)
-                break
+                raise _Alarm  # stop at once: past the threshold eps may blow up
         return rhs(t, state)
 
     # Trial states far beyond the exit threshold overflow; the solver rejects them.
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        sol = solve_ivp(watched, span, w, t_eval=t_eval, **options)
-    if sol.status == 0 and not alarm:
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            sol = solve_ivp(watched, span, w, t_eval=t_eval, **options)
+    except _Alarm:
+        sol = None
+    if sol is not None and sol.status == 0 and not alarm:
         return sol
 
     def leaving(t, state):
@@ -221,6 +224,10 @@ def _integrate_segment(loop, rhs, span, w, t_eval, options, limit):
     if sol.status < 0:
         _raise_unless_exit(loop, sol, limit)
     return sol
+
+
+class _Alarm(Exception):
+    """Raised by the watched right-hand side when |eps| passes the exit threshold."""
 
 
 def _failure_time(rhs, a, b, w, options):
