@@ -14,6 +14,8 @@ Layers (lower ones never import higher ones):
   Theorems 2, 3 and 4 as python-control IO systems;
 - :mod:`ctrlbounds.simulation` -- disturbance signals and the exit-aware simulator;
 - :mod:`ctrlbounds.lmi` -- the certificates (LMIs) of Theorems 2-4;
+- :mod:`ctrlbounds.sweeps` -- sweeps over uncertainty boxes, vectorized over cases;
+- :mod:`ctrlbounds.paper` -- the paper's examples and figures.
 """
 
 from .corridors import (
@@ -57,6 +59,7 @@ from .simulation import (
     simulate,
 )
 from .plotting import plot_corridor, plot_response
+from .sweeps import Choice, Interval, MissingParameterError, SweepResult, sweep
 from . import lmi
 
 __version__ = "0.1.0"
@@ -96,5 +99,10 @@ __all__ = [
     "simulate",
     "plot_corridor",
     "plot_response",
+    "Choice",
+    "Interval",
+    "MissingParameterError",
+    "SweepResult",
+    "sweep",
     "lmi",
 ]

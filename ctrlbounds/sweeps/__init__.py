@@ -1,0 +1,14 @@
+"""Parameter sweeps: the paper's robustness claims, checked on many closed loops.
+
+- :mod:`.space` -- parameter spaces (intervals, finite lists), samplers, corners;
+- :mod:`.batch_loop` -- closed loops of one structure as one vectorized right-hand side,
+  integrated by :mod:`ctrlbounds.simulation.batch_radau` (Radau IIA over many cases);
+- :mod:`.result` -- :class:`SweepResult`, the per-case verdicts and margins;
+- :mod:`.sweep` -- :func:`sweep` itself: sampling, building, chunking, executors, progress.
+"""
+
+from .result import SweepCase, SweepResult
+from .space import Choice, Interval
+from .sweep import MissingParameterError, sweep
+
+__all__ = ["sweep", "SweepResult", "SweepCase", "Interval", "Choice", "MissingParameterError"]

@@ -1,0 +1,585 @@
+"""Many fused closed loops of one structure as one vectorized right-hand side.
+
+:class:`~ctrlbounds.simulation.fused.FusedLoop` writes a closed loop of
+known blocks as ``M x' = H [w; y; f] + M G phi(x, t)`` in the coordinates
+``w = (z, eps, xi)`` (see :mod:`ctrlbounds.simulation.fused`).  Cases of a
+parameter sweep usually differ only in the numbers: the same plant sizes,
+the same nonlinearity function, the same controller order.  Such cases form
+a *group*: their matrices are stacked into ``(., ., N)`` arrays and one call
+of the group's right-hand side evaluates all of them with a few long vector
+operations.  The transform is evaluated once per distinct transform object,
+vectorized over its cases at their own times (``phi.evaluate(eps.T, t)``).
+
+:func:`group_key` says which cases can share a group; :class:`BatchLoop`
+is the group's right-hand side and exit event; :func:`run_group`
+integrates a group with the stiff batch solver
+(:func:`~ctrlbounds.simulation.batch_radau.solve_batch_radau`, or ``"RK45"``) and returns
+per-case outcomes computed exactly as :func:`ctrlbounds.simulate` does
+(margins from eps, ``phi.margin``, on the same output grid, the exit point
+appended).
+"""
+
+from __future__ import annotations
+
+import types
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..blocks.transform_block import saturation_limit
+from ..simulation.batch_rk import solve_batch
+from ..simulation.fused import FusedLoop
+from ..transforms.eps_transform import EpsTransform
+from ..transforms.sigmoids import ExponentialSigmoid, LogisticSigmoid, RationalSigmoid
+from ..simulation.batch_radau import solve_batch_radau
+
+__all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
+
+#: Batch solvers by name: the stiff default and the explicit one.
+SOLVERS = {"Radau": solve_batch_radau, "RK45": solve_batch}
+
+_TINY = np.finfo(float).tiny
+
+#: Cases per block when the outcomes of finished cases are evaluated.
+_OUTCOME_BLOCK = 64
+
+
+@dataclass(frozen=True)
+class CaseOutcome:
+    """What a sweep keeps of one simulated case.
+
+    Attributes
+    ----------
+    inside : bool
+        True when the output stayed strictly inside for the whole run.
+    min_margin : float
+        Smallest distance to a bound over channels and output times.
+    max_abs_u, max_abs_eps : float
+        Largest ``|u_i|`` and ``|eps_k|`` over the output times.
+    t_exit : float
+        Exit time, NaN when the case stayed inside.
+    exit_channel : int
+        Channel that left, -1 when none.
+    """
+
+    inside: bool
+    min_margin: float
+    max_abs_u: float
+    max_abs_eps: float
+    t_exit: float
+    exit_channel: int
+
+
+def outcome_of(response):
+    """The :class:`CaseOutcome` of a :class:`~ctrlbounds.CorridorResponse`."""
+    return _outcome(response.margin, response.signal("u"), response.signal("eps"),
+                    response.t_exit, response.exit_channel)
+
+
+def _outcome(margin, u, eps, t_exit, exit_channel):
+    return CaseOutcome(
+        inside=bool(t_exit is None and margin.size and np.all(margin > 0)),
+        min_margin=float(np.min(margin)),
+        max_abs_u=float(np.max(np.abs(u))) if u.size else 0.0,
+        max_abs_eps=float(np.max(np.abs(eps))),
+        t_exit=float("nan") if t_exit is None else float(t_exit),
+        exit_channel=-1 if exit_channel is None else int(exit_channel),
+    )
+
+
+# -- grouping ------------------------------------------------------------------------
+def _callable_key(func):
+    """A hashable key equal for callables that compute the same thing.
+
+    Plain Python functions (lambdas included) created by the same code with
+    the same defaults and the same closure objects get the same key, so a
+    ``build`` that writes ``lambda x, t: np.sin(x)`` for every case still
+    gives one group.  Any other callable is keyed by its identity.
+    """
+    if not isinstance(func, types.FunctionType):
+        return ("object", id(func))
+    cells = tuple(_value_key(cell.cell_contents) for cell in (func.__closure__ or ()))
+    defaults = tuple(_value_key(value) for value in (func.__defaults__ or ()))
+    kwdefaults = tuple(sorted((k, _value_key(v)) for k, v in (func.__kwdefaults__ or {}).items()))
+    return ("function", func.__code__, id(func.__globals__), cells, defaults, kwdefaults)
+
+
+def _value_key(value):
+    if value is None or isinstance(value, (bool, int, float, complex, str, bytes)):
+        return (type(value).__name__, value)
+    return ("id", id(value))
+
+
+def group_key(spec):
+    """Key of the group a fusable closed loop belongs to.
+
+    Cases with equal keys have state vectors of one size and the same
+    nonlinearity function, so their right-hand sides stack.  The numbers
+    (plant and controller matrices) and the transform may differ.
+    """
+    model, law = spec.model, spec.law
+    nonlinearity = None if model.G is None else _callable_key(model.nonlinearity)
+    return (model.n, model.v, model.l, model.k, law.order, nonlinearity)
+
+
+# -- the vectorized right-hand side -----------------------------------------------------
+class _Nonlinearity:
+    """``phi(x, t)`` of a group, called on all rows at once when it allows.
+
+    The model's callable is documented for one state ``x`` of shape
+    ``(n,)`` and one time.  Called with ``x`` of shape ``(n, rows)`` and
+    ``t`` of shape ``(rows,)`` a componentwise function such as
+    ``np.sin(x)`` returns ``(k, rows)``; this is checked once against
+    row-by-row calls, and a callable that does not vectorize is called row
+    by row.
+    """
+
+    def __init__(self, func, n, k):
+        self.func, self.n, self.k = func, n, k
+        self.vectorized = self._check_vectorized()
+
+    def _check_vectorized(self):
+        rng = np.random.default_rng(12345)
+        x, t = rng.normal(size=(self.n, 3)), np.array([0.0, 0.7, 1.3])
+        try:
+            with np.errstate(all="ignore"):
+                batched = np.asarray(self.func(x, t), dtype=float)
+        except Exception:  # noqa: BLE001 - any failure means "not vectorized"
+            return False
+        if batched.shape != (self.k, 3):
+            return False
+        rows = self._rows(x, t)
+        return bool(np.allclose(batched, rows, rtol=1e-13, atol=1e-15))
+
+    def _rows(self, x, t):
+        return np.stack([np.asarray(self.func(x[:, j], float(t[j])), dtype=float).reshape(self.k)
+                         for j in range(t.size)], axis=1)
+
+    def __call__(self, x, t):
+        """``phi`` at the columns of ``x`` (n, rows); returns (k, rows)."""
+        if self.vectorized:
+            return np.asarray(self.func(x, t), dtype=float)
+        return self._rows(x, t)
+
+    def jacobian(self, x, t):
+        """Forward-difference ``dphi/dx`` at the columns of ``x`` (n, rows): (k, n, rows)."""
+        n, rows = x.shape
+        step = 1.5e-8 * np.maximum(1.0, np.abs(x))                      # (n, rows)
+        points = np.repeat(x[:, None, :], n + 1, axis=1)                # (n, n + 1, rows)
+        points[np.arange(n), 1 + np.arange(n)] += step
+        values = self(points.reshape(n, -1), np.tile(t, n + 1)).reshape(self.k, n + 1, rows)
+        return (values[:, 1:] - values[:, :1]) / step[None]
+
+
+def _log_slope(sigmoid, eps):
+    """``d ln(s'(eps)) / deps``: closed forms for the built-in sigmoids."""
+    if isinstance(sigmoid, LogisticSigmoid):  # s' = s (1 - s)
+        return sigmoid.sc(eps) - sigmoid.s(eps)
+    if isinstance(sigmoid, RationalSigmoid):  # s' = 1 / (2 (1 + |eps|)^2)
+        return -2.0 * np.sign(eps) / (1.0 + np.abs(eps))
+    if isinstance(sigmoid, ExponentialSigmoid):  # s' = e^-|eps| / 2
+        return -np.sign(eps)
+    step = 1e-5 * np.maximum(1.0, np.abs(eps))
+    with np.errstate(divide="ignore"):
+        return (np.log(sigmoid.ds(eps + step)) - np.log(sigmoid.ds(eps - step))) / (2 * step)
+
+
+def _transform_curvature(phi, eps, t):
+    """Second-order information of ``Phi`` for the Jacobian, each (v, rows).
+
+    For :class:`~ctrlbounds.EpsTransform`, ``Phi = lower + width s(eps)``:
+    ``d(dPhi/dt)/deps / (dPhi/deps) = (dupper - dlower) / width`` and
+    ``d ln(dPhi/deps)/deps = d ln s'/deps``.  Another transform gets central
+    differences of ``dPhi/dt`` and ``ln dPhi/deps``.
+    """
+    if isinstance(phi, EpsTransform):
+        lo, up, dlo, dup = phi.band.evaluate(t)
+        return (dup - dlo) / (up - lo), _log_slope(phi.sigmoid, eps)
+    step = 1e-5 * np.maximum(1.0, np.abs(eps))
+    p = phi.deps(eps, t)
+    with np.errstate(divide="ignore"):
+        dlogp = (np.log(phi.deps(eps + step, t)) - np.log(phi.deps(eps - step, t))) / (2 * step)
+    dt_deps = (phi.dt(eps + step, t) - phi.dt(eps - step, t)) / (2 * step) / np.maximum(p, _TINY)
+    return dt_deps, dlogp
+
+
+def _matvec(M, columns):
+    """``sum_k M[:, k] * columns[k]`` for ``M`` (i, j, rows) and ``columns`` (j, rows)."""
+    return np.einsum("ijr,jr->ir", M, columns)
+
+
+@dataclass(frozen=True)
+class _TimeParts:
+    """What the right-hand side needs of the rows' times: bounds, disturbance, case matrices."""
+
+    t: np.ndarray
+    cases: np.ndarray
+    owners: np.ndarray
+    bounds: tuple = None     # (lower, upper, dlower, dupper), each (v, rows); None: not split
+    sample: np.ndarray = None
+    picked: dict = None
+
+    def subset(self, rows):
+        """The parts of the rows `rows`."""
+        def take(a):
+            return None if a is None else a[..., rows]
+        return _TimeParts(self.t[rows], self.cases[rows], self.owners[rows],
+                          None if self.bounds is None else tuple(take(b) for b in self.bounds),
+                          take(self.sample), {k: M[..., rows] for k, M in self.picked.items()})
+
+
+class BatchLoop:
+    """Stacked fused right-hand side of closed loops of one group.
+
+    The per-case matrices are stored with the case index last, ``(i, j, N)``,
+    and the right-hand side works on columns ``(size, rows)``: products of
+    many tiny matrices are fastest as a few long vector operations.
+
+    Parameters
+    ----------
+    specs : sequence of ClosedLoopSpec
+        Fusable specs with equal :func:`group_key`.
+    signal : Signal
+        The disturbance shared by all cases (size ``l``).
+
+    Attributes
+    ----------
+    loops : list of FusedLoop
+        One per case (its coordinates and signals).
+    size : int
+        Dimension of ``w = (z, eps, xi)``.
+    """
+
+    def __init__(self, specs, signal):
+        self.loops = [FusedLoop(spec) for spec in specs]
+        first = self.loops[0]
+        self.n, self.v, self.nz, self.size = first.n, first.v, first.nz, first.size
+        self.l = first.model.l
+        self.signal = signal
+        maps = [loop._linear_map() for loop in self.loops]
+        has_g = first.model.G is not None
+        matrices = {
+            "H": [self._full_map(loop, H) for loop, (H, _) in zip(self.loops, maps)],
+            "W": [np.hstack([loop.Wz, loop.Wy]) for loop in self.loops],
+        }
+        if has_g:
+            matrices["MG"] = [MG for _, MG in maps]
+        self._matrices = {name: np.ascontiguousarray(np.stack(mats, axis=-1))
+                          for name, mats in matrices.items()}
+        self._gathered = {}
+        self.law_maps = [_law_map(loop) for loop in self.loops]
+        self.nonlinearity = (_Nonlinearity(first.model.nonlinearity, first.n, first.model.k)
+                             if has_g else None)
+        self._transform_groups()
+
+    def _full_map(self, loop, H):
+        """``[w; y; f] -> (M x', xi')``: the rows of ``H`` plus the controller's."""
+        if loop.q == 0:
+            return H
+        xi_rows = np.zeros((loop.q, H.shape[1]))
+        xi_rows[:, loop.nz:loop.nz + loop.v] = loop.law.Bc
+        xi_rows[:, loop.nz + loop.v:loop.size] = loop.law.Ac
+        return np.vstack([H, xi_rows])
+
+    def _pick(self, cases):
+        """The per-case matrices of the rows `cases`, ``{name: (i, j, rows)}``.
+
+        The solvers call the right-hand side many times with the same rows
+        (every Newton iteration of a step), so the last few gathers are kept.
+        """
+        if cases.size == len(self.loops) and cases[0] == 0 and cases[-1] == cases.size - 1:
+            return self._matrices
+        key = (cases.size, int(cases[0]), int(cases[-1]))
+        hit = self._gathered.get(key)
+        if hit is not None and np.array_equal(hit[0], cases):
+            return hit[1]
+        picked = {name: M[:, :, cases] for name, M in self._matrices.items()}
+        if len(self._gathered) > 8:
+            self._gathered.clear()
+        self._gathered[key] = (cases.copy(), picked)
+        return picked
+
+    def _transform_groups(self):
+        """Cases grouped by transform object."""
+        phis, index = [], {}
+        owner = np.empty(len(self.loops), dtype=int)
+        for i, loop in enumerate(self.loops):
+            owner[i] = index.setdefault(id(loop.phi), len(phis))
+            if owner[i] == len(phis):
+                phis.append(loop.phi)
+        self.phis, self.owner = phis, owner
+        self._bounds_split = all(isinstance(phi, EpsTransform) for phi in phis)
+
+    def exit_limits(self, t0, exit_margin):
+        """``|eps|`` at which each case counts as having left, shape (N, v)."""
+        per_phi = [saturation_limit(phi, t0, exit_margin) for phi in self.phis]
+        return np.stack([per_phi[k] for k in self.owner])
+
+    def _per_transform(self, func, owners, *arrays):
+        """``func(phi, *columns)`` per transform, each array (., rows) split by `owners`.
+
+        Returns the tuple of (v, rows) arrays that `func` returns, assembled
+        over the rows of every transform.
+        """
+        if len(self.phis) == 1:
+            return func(self.phis[0], *arrays)
+        out = None
+        for k, phi in enumerate(self.phis):
+            rows = np.flatnonzero(owners == k)
+            if rows.size:
+                values = func(phi, *(a[..., rows] for a in arrays))
+                out = out or tuple(np.empty((v.shape[0], owners.size)) for v in values)
+                for target, value in zip(out, values):
+                    target[:, rows] = value
+        return out
+
+    def at(self, t, cases):
+        """The right-hand side at fixed times: ``f(X, rows)`` for the rows `rows` of `t`, `cases`.
+
+        The batch solvers evaluate the stages of a step, whose times do not
+        change over the Newton iterations, many times; everything that
+        depends on the times only (the bounds and their derivatives, the
+        disturbance, the gathered case matrices) is evaluated here once.
+        ``rows=None`` means all rows.
+        """
+        parts = self._time_parts(t, cases)
+
+        def rhs(X, rows=None):
+            return self._rhs(X, parts if rows is None else parts.subset(rows))
+
+        return rhs
+
+    def _time_parts(self, t, cases):
+        owners = self.owner[cases]
+        bounds = None
+        if self._bounds_split:
+            bounds = self._per_transform(lambda phi, tt: phi.band.evaluate(tt), owners, t)
+        sample = self.signal.sample(t) if self.l else None
+        return _TimeParts(t, cases, owners, bounds, sample, self._pick(cases))
+
+    def _parts(self, X, parts):
+        """Shared pieces of :meth:`rhs` and :meth:`jacobian` on columns."""
+        nz, n = self.nz, self.n
+        w = X.T                                                        # (size, rows)
+        eps = np.ascontiguousarray(w[nz:n])
+        if parts.bounds is None:
+            y, p, d_t = self._per_transform(lambda phi, e, tt: phi.evaluate(e, tt),
+                                            parts.owners, eps, parts.t)
+        else:
+            y, p, d_t = self._per_transform(lambda phi, e, *b: phi.evaluate_on(e, b),
+                                            parts.owners, eps, *parts.bounds)
+        picked = parts.picked
+        columns = [w, y] + ([parts.sample] if self.l else [])
+        lin = _matvec(picked["H"], np.concatenate(columns, axis=0))      # (size, rows)
+        x = None
+        if self.nonlinearity is not None:
+            x = _matvec(picked["W"], np.concatenate([w[:nz], y], axis=0))  # (n, rows)
+            lin[:n] += _matvec(picked["MG"], self.nonlinearity(x, parts.t))
+        return w, y, p, d_t, picked, lin, x
+
+    def _rhs(self, X, parts):
+        nz, n = self.nz, self.n
+        _, _, p, d_t, _, out, _ = self._parts(X, parts)
+        # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
+        out[nz:n] = (out[nz:n] - d_t) / np.maximum(p, _TINY)
+        return out.T
+
+    def rhs(self, t, X, cases):
+        """``w'`` of the rows ``X`` (rows, size) of cases `cases` at times `t`."""
+        return self._rhs(X, self._time_parts(t, cases))
+
+    __call__ = rhs
+
+    def jacobian(self, t, X, cases):
+        """``dw'/dw`` of the rows, shape (rows, size, size).
+
+        Exact but for the nonlinearity's Jacobian (a forward difference).
+        The eps rows are ``r / p`` with ``r = (L x')`` minus ``dPhi/dt`` and
+        ``p = dPhi/deps``; near a bound ``1/p`` grows like ``e^|eps|``, so
+        their eps columns are formed analytically:
+        ``d(r/p)/deps = (dr/deps)/p - (r/p) d(ln p)/deps``, eq. (2_3).
+        """
+        nz, n, size, v = self.nz, self.n, self.size, self.v
+        w, y, p, d_t, picked, lin, x = self._parts(X, self._time_parts(t, cases))
+        dt_deps, dlogp = self._per_transform(_transform_curvature, self.owner[cases],
+                                             np.ascontiguousarray(w[nz:n]), t)
+        H = picked["H"]
+        J = H[:, :size].copy()                                          # (size, size, rows)
+        J[:, nz:n] += H[:, size:size + v] * p[None]
+        if x is not None:
+            W = picked["W"]
+            dphi = self.nonlinearity.jacobian(x, t)                     # (k, n, rows)
+            coupling = np.einsum("ikr,kjr,jmr->imr", picked["MG"], dphi, W)  # (n, n, rows)
+            J[:n, :nz] += coupling[:, :nz]
+            J[:n, nz:n] += coupling[:, nz:] * p[None]
+        p_safe = np.maximum(p, _TINY)
+        rate = (lin[nz:n] - d_t) / p_safe
+        J[nz:n] /= p_safe[:, None]
+        diagonal = np.arange(v)
+        J[nz + diagonal, nz + diagonal] -= dt_deps + rate * dlogp
+        return J.transpose(2, 0, 1)
+
+    def event(self, limits):
+        """Exit event ``limit - |eps|`` per channel (terminal, direction -1)."""
+        nz, n = self.nz, self.n
+
+        def leaving(t, X, cases):
+            return limits[cases] - np.abs(X[:, nz:n])
+
+        return leaving
+
+    def initial_states(self, x0s, t0):
+        """``w0`` of every case from its full closed-loop initial state."""
+        return np.stack([loop.initial_state(x0[:loop.n], x0[loop.n:], t0)
+                         for loop, x0 in zip(self.loops, x0s)])
+
+
+# -- integration and outcomes ------------------------------------------------------------
+def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callback=None):
+    """Integrate one group; return a :class:`CaseOutcome` or an error text per case.
+
+    Parameters
+    ----------
+    specs : list of ClosedLoopSpec
+        Fusable specs of one :func:`group_key`.
+    x0s : list of ndarray
+        Full closed-loop initial states (plant then controller states),
+        already checked to start inside the corridor.
+    T : ndarray
+        Output times (the first is the initial time).
+    signal : Signal
+        Shared disturbance.
+    method : {"Radau", "RK45"}
+    rtol, atol, exit_margin : float
+        As in :func:`ctrlbounds.simulate`.
+    callback : callable, optional
+        ``callback(done)`` with the number of finished cases, while the
+        stiff solver runs (progress bars).
+
+    Returns
+    -------
+    list
+        Per case, a :class:`CaseOutcome` or a ``str`` describing why the
+        batch integrator failed for it while ``|eps|`` was moderate.
+    """
+    loop = BatchLoop(specs, signal)
+    limits = loop.exit_limits(T[0], exit_margin)
+    cuts = np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)
+    solution = SOLVERS[method](
+        loop, (T[0], T[-1]), loop.initial_states(x0s, T[0]), t_eval=T, rtol=rtol,
+        atol=atol, breakpoints=cuts, event=loop.event(limits),
+        **({"jac": loop.jacobian, "callback": callback} if method == "Radau" else {}),
+    )
+    return _outcomes(loop, solution, limits)
+
+
+def _law_map(loop):
+    """``u = U [w; y]``: the law ``Cc xi + Dx x + Dy y + De eps`` with ``x = Wz z + Wy y``."""
+    law, m = loop.law, loop.model.m
+    Dx = law.Dx if law.Dx is not None else np.zeros((m, loop.n))
+    Dy = law.Dy if law.Dy is not None else np.zeros((m, loop.v))
+    Cc = law.Cc if law.Cc is not None else np.zeros((m, 0))
+    return np.hstack([Dx @ loop.Wz, law.De, Cc, Dx @ loop.Wy + Dy])
+
+
+def _outcomes(loop, solution, limits):
+    """Per-case outcomes from the batch solution, computed as ``cb.simulate`` does.
+
+    The samples of a case are its output times before it stopped, plus the
+    exit point for a case that left (the event state); margins come from
+    eps (``phi.margin``), exactly, on the same output grid.  A case whose
+    integration failed while ``|eps|`` was above half the exit threshold
+    has left (the rule of ``cb.simulate``); any other failure
+    gets the failure message (the sweep then simulates it with
+    ``cb.simulate``).  Cases that ran to the end are evaluated together,
+    one vectorized call per transform.
+    """
+    outcomes = [None] * len(loop.loops)
+    complete = np.flatnonzero(solution.status == 0)
+    for k, phi in enumerate(loop.phis):
+        mine = complete[loop.owner[complete] == k]
+        # Blocks of cases keep the temporaries small (cache- and allocator-friendly).
+        for rows in np.array_split(mine, max(1, -(-mine.size // _OUTCOME_BLOCK))):
+            for i, outcome in zip(rows.tolist(), _complete_outcomes(loop, phi, solution, rows)):
+                outcomes[i] = outcome
+    return [outcome if outcome is not None else _case_outcome(loop, i, solution, limits[i])
+            for i, outcome in enumerate(outcomes)]
+
+
+def _complete_outcomes(loop, phi, solution, rows):
+    """Outcomes of the cases `rows` (one transform, every output time), vectorized."""
+    if rows.size == 0:
+        return []
+    nz, n = loop.nz, loop.n
+    w = solution.y[rows[0]:rows[-1] + 1]                               # (r, size, M)
+    if w.shape[0] != rows.size:
+        w = solution.y[rows]
+    eps = w[:, nz:n]
+    y, margin = _output_and_margin(phi, eps, solution.t)
+    U = np.stack([loop.law_maps[i] for i in rows.tolist()])             # (r, m, size + v)
+    size = w.shape[1]
+    u = (np.einsum("rmk,rkt->rmt", U[:, :, :size], w)
+         + np.einsum("rmk,rkt->rmt", U[:, :, size:], y))                # (r, m, M)
+    min_margin = margin.min(axis=(1, 2))
+    max_u = (np.maximum(u.max(axis=(1, 2)), -u.min(axis=(1, 2))) if u.shape[1]
+             else np.zeros(rows.size))
+    max_eps = np.abs(eps).max(axis=(1, 2))
+    return [CaseOutcome(inside=bool(mm > 0), min_margin=float(mm), max_abs_u=float(mu),
+                        max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1)
+            for mm, mu, me in zip(min_margin, max_u, max_eps)]
+
+
+def _output_and_margin(phi, eps, t):
+    """``y = Phi(eps, t)`` and the margin for ``eps`` (cases, v, M) on the output grid ``t``.
+
+    For an :class:`~ctrlbounds.EpsTransform` the bounds are evaluated once on
+    the grid for all cases, and ``y`` and the margin share one evaluation
+    of the sigmoid: the margin is ``min(width s, width (1 - s))``, eq. (2_2),
+    exactly as ``phi.margin`` computes it.
+    """
+    if isinstance(phi, EpsTransform):
+        lo, up = phi.band.lower(t), phi.band.upper(t)                  # (v, M)
+        width = up - lo
+        below, above = width * phi.sigmoid.s(eps), width * phi.sigmoid.sc(eps)
+        return np.where(eps >= 0, up - above, lo + below), np.minimum(below, above)
+    count, v, samples = eps.shape
+    flat = np.ascontiguousarray(eps.transpose(1, 0, 2)).reshape(v, -1)
+    times = np.tile(t, count)
+
+    def per_case(values):
+        return values.reshape(v, count, samples).transpose(1, 0, 2)
+    return per_case(phi.phi(flat, times)), per_case(phi.margin(flat, times))
+
+
+def _case_outcome(loop, i, solution, limit):
+    fused = loop.loops[i]
+    valid = ~np.isnan(solution.y[i, 0])
+    t, w = solution.t[valid], solution.y[i][:, valid]
+    status = int(solution.status[i])
+    exit_time = None
+    if status == 1:
+        exit_time = float(solution.t_event[i])
+        keep = t < exit_time
+        t = np.append(t[keep], exit_time)
+        w = np.hstack([w[:, keep], solution.y_event[i][:, None]])
+    if status < 0:
+        # A failure while |eps| is above half the exit threshold is an exit,
+        # the rule of cb.simulate; the failure point is then the exit sample.
+        # (A failure at a segment's start typically means an output riding
+        # its bound within ~1e-13 of the width, whose time scale nears the
+        # spacing of floats: both solvers give up there.)  Any other
+        # failure is left to cb.simulate.
+        t_end = float(solution.t_end[i])
+        last = getattr(solution, "y_last", None)  # solve_batch (RK45) does not keep it
+        w_end = w[:, -1] if last is None else last[i]
+        if not np.any(np.abs(w_end[loop.nz:loop.n]) > 0.5 * limit):
+            return f"the batch integrator failed at t={t_end:.9g}: {solution.message[i]}"
+        exit_time = t_end
+        keep = t < exit_time
+        t = np.append(t[keep], exit_time)
+        w = np.hstack([w[:, keep], w_end[:, None]])
+    eps = w[loop.nz:loop.n]
+    y = fused.phi.phi(eps, t)
+    u = loop.law_maps[i] @ np.vstack([w, y])
+    channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
+    return _outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel)

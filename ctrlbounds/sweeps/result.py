@@ -1,0 +1,247 @@
+"""The result of :func:`ctrlbounds.sweep`: per-case verdicts and margins."""
+
+from __future__ import annotations
+
+import types
+from dataclasses import dataclass
+from typing import Mapping, Optional
+
+import numpy as np
+
+__all__ = ["SweepCase", "SweepResult", "STATUSES"]
+
+#: Per-case statuses: stayed inside, left the corridor, or could not be simulated.
+STATUSES = ("inside", "exited", "error")
+
+_FLOAT_FIELDS = ("min_margin", "max_abs_u", "max_abs_eps", "t_exit")
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    """One case of a sweep.
+
+    Attributes
+    ----------
+    index : int
+        Position in the sweep.
+    params : dict
+        The parameters ``build`` received.
+    status : {"inside", "exited", "error"}
+    inside : bool
+    min_margin, max_abs_u, max_abs_eps : float
+        Smallest distance to a bound, largest ``|u_i|`` and ``|eps_k|``
+        over the output times (NaN only for ``status == "error"``).
+    t_exit : float
+        Exit time (NaN unless the case exited).
+    exit_channel : int
+        Channel that left (-1 unless the case exited).
+    error : str or None
+        ``"ExceptionType: message"`` when ``build`` or the simulation failed.
+    """
+
+    index: int
+    params: dict
+    status: str
+    inside: bool
+    min_margin: float
+    max_abs_u: float
+    max_abs_eps: float
+    t_exit: float
+    exit_channel: int
+    error: Optional[str]
+
+
+def _readonly(array):
+    array = np.asarray(array)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """Per-case outcomes of a parameter sweep (frozen; arrays are read-only).
+
+    Attributes
+    ----------
+    names : tuple of str
+        Parameter names, in the order of the space.
+    params : mapping
+        ``name -> array`` of the parameter values of every case.
+    status : ndarray of str
+        ``"inside"``, ``"exited"`` or ``"error"`` per case.
+    inside : ndarray of bool
+    min_margin, max_abs_u, max_abs_eps, t_exit : ndarray of float
+        See :class:`SweepCase`; NaN marks an error case (and, for
+        ``t_exit``, a case that did not exit), never a lost value.
+    exit_channel : ndarray of int
+    error : tuple of (str or None)
+    path : ndarray of str
+        How each case was integrated: ``"batch"`` (vectorized with others),
+        ``"simulate"`` (``cb.simulate``, for closed loops with user blocks)
+        or ``"none"`` (not simulated).
+    horizon : float
+        Last output time.
+    elapsed : float
+        Wall time of the sweep [s].
+    """
+
+    names: tuple
+    params: Mapping
+    status: np.ndarray
+    inside: np.ndarray
+    min_margin: np.ndarray
+    max_abs_u: np.ndarray
+    max_abs_eps: np.ndarray
+    t_exit: np.ndarray
+    exit_channel: np.ndarray
+    error: tuple
+    path: np.ndarray
+    horizon: float
+    elapsed: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "params", types.MappingProxyType(
+            {name: _readonly(self.params[name]) for name in self.names}))
+        for name in ("status", "inside", "exit_channel", "path") + _FLOAT_FIELDS:
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+        object.__setattr__(self, "error", tuple(self.error))
+
+    def __len__(self):
+        return self.status.size
+
+    # -- summaries ---------------------------------------------------------------------
+    @property
+    def simulated(self):
+        """Boolean mask of the cases that were simulated (no error)."""
+        return self.status != "error"
+
+    @property
+    def n_errors(self):
+        """Number of cases that could not be built or simulated."""
+        return int(np.sum(~self.simulated))
+
+    @property
+    def fraction_inside(self):
+        """Fraction of the simulated cases that stayed inside.
+
+        Cases whose ``build`` or simulation failed are not counted (see
+        :attr:`n_errors` and :meth:`failures`).
+        """
+        simulated = self._require_simulated("fraction_inside")
+        return float(np.mean(self.inside[simulated]))
+
+    def _require_simulated(self, what):
+        simulated = self.simulated
+        if not np.any(simulated):
+            raise ValueError(f"{what}: no case was simulated, all {len(self)} failed "
+                             f"(first error: {self.error[0]})")
+        return simulated
+
+    def case(self, index):
+        """The :class:`SweepCase` at `index`."""
+        i = int(index)
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"case index {index} out of range for a sweep of {len(self)} cases")
+        i %= len(self)
+        return SweepCase(
+            index=i, params={name: self.params[name][i].item()
+                             if hasattr(self.params[name][i], "item") else self.params[name][i]
+                             for name in self.names},
+            status=str(self.status[i]), inside=bool(self.inside[i]),
+            min_margin=float(self.min_margin[i]), max_abs_u=float(self.max_abs_u[i]),
+            max_abs_eps=float(self.max_abs_eps[i]), t_exit=float(self.t_exit[i]),
+            exit_channel=int(self.exit_channel[i]), error=self.error[i],
+        )
+
+    def worst(self):
+        """The simulated case with the smallest margin (an exit if there is one)."""
+        simulated = self._require_simulated("worst()")
+        margins = np.where(simulated, self.min_margin, np.inf)
+        return self.case(int(np.argmin(margins)))
+
+    def failures(self):
+        """The cases that left the corridor or could not be simulated, in order."""
+        return tuple(self.case(i) for i in np.flatnonzero(self.status != "inside"))
+
+    def summary(self):
+        """A few lines: counts, the worst margin, the failures."""
+        counts = {s: int(np.sum(self.status == s)) for s in STATUSES}
+        lines = [f"{len(self)} cases over {self.horizon:g} s in {self.elapsed:.1f} s: "
+                 f"{counts['inside']} inside, {counts['exited']} exited, "
+                 f"{counts['error']} errors"]
+        if counts["inside"] + counts["exited"]:
+            worst = self.worst()
+            lines.append(f"worst margin {worst.min_margin:.3g} at case {worst.index} {worst.params}")
+        return "\n".join(lines)
+
+    def __repr__(self):
+        return f"<SweepResult: {self.summary().splitlines()[0]}>"
+
+    # -- export ------------------------------------------------------------------------
+    def to_pandas(self):
+        """One row per case: a column per parameter, then the outcomes.
+
+        Columns after the parameters: ``inside``, ``min_margin``,
+        ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
+        ``status``, ``error``, ``path``.  Needs pandas
+        (``pip install ctrlbounds[pandas]``).
+        """
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover - exercised without pandas
+            raise ImportError("SweepResult.to_pandas() needs pandas: "
+                              "pip install ctrlbounds[pandas]") from exc
+        columns = {name: np.asarray(self.params[name]) for name in self.names}
+        columns.update({
+            "inside": self.inside, "min_margin": self.min_margin, "max_abs_u": self.max_abs_u,
+            "max_abs_eps": self.max_abs_eps, "t_exit": self.t_exit,
+            "exit_channel": self.exit_channel, "status": self.status.astype(object),
+            "error": list(self.error), "path": self.path.astype(object),
+        })
+        return pd.DataFrame(columns, index=pd.RangeIndex(len(self), name="case"))
+
+    def plot_margins(self, x, y, *, ax=None, log=True):
+        """Scatter the cases over parameters `x` and `y`, coloured by margin.
+
+        Inside cases are coloured by ``log10(min_margin)`` (or the margin
+        itself with ``log=False``); exits are red crosses, errors grey
+        crosses.
+
+        Parameters
+        ----------
+        x, y : str
+            Two numeric parameters of the sweep.
+        ax : matplotlib Axes, optional
+        log : bool
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        for name in (x, y):
+            if name not in self.params:
+                raise ValueError(f"{name!r} is not a parameter of this sweep; "
+                                 f"parameters: {', '.join(self.names)}")
+            if self.params[name].dtype == object:
+                raise ValueError(f"parameter {name!r} is not numeric and cannot be an axis")
+        import matplotlib.pyplot as plt
+
+        ax = plt.gca() if ax is None else ax
+        px, py = self.params[x], self.params[y]
+        inside = self.status == "inside"
+        if np.any(inside):
+            value = np.log10(self.min_margin[inside]) if log else self.min_margin[inside]
+            dots = ax.scatter(px[inside], py[inside], c=value, s=12, cmap="viridis")
+            ax.figure.colorbar(dots, ax=ax,
+                               label="log10(min margin)" if log else "min margin")
+        for status, colour in (("exited", "red"), ("error", "grey")):
+            mask = self.status == status
+            if np.any(mask):
+                ax.scatter(px[mask], py[mask], marker="x", color=colour, s=30,
+                           label=f"{status} ({int(mask.sum())})")
+        if np.any(~inside):
+            ax.legend(loc="best")
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(f"{int(inside.sum())} of {len(self)} cases inside")
+        return ax
