@@ -175,10 +175,10 @@ class _State:
         self.event_index = np.full(n, -1)
         self.y_event = np.full((n, d), np.nan)
         self.message = [""] * n
-        self.y_out = np.full((n, problem.t_eval.size, d), np.nan)  # (N, M, d)
+        self.y_out = np.full((n, d, problem.t_eval.size), np.nan)  # (N, d, M)
         first = int(np.searchsorted(problem.t_eval, problem.t0, side="right"))
         self.out_pos = np.full(n, first)
-        self.y_out[:, :first] = y0[:, None, :]
+        self.y_out[:, :, :first] = y0[:, :, None]
 
     def stop(self, cases, status, t_end, message):
         """Mark `cases` as ended."""
@@ -189,7 +189,7 @@ class _State:
             self.message[case] = text
 
     def solution(self, t_eval):
-        y = np.ascontiguousarray(self.y_out.transpose(0, 2, 1))
+        y = self.y_out
         return BatchSolution(
             t=t_eval.copy(), y=y, status=self.status, t_end=self.t_end,
             t_event=self.t_event, event_index=self.event_index, y_event=self.y_event,
@@ -450,7 +450,7 @@ def _write_outputs(problem, state, cases, interp, t_stop):
     rows = np.repeat(np.arange(cases.size), counts)
     first = np.repeat(np.cumsum(counts) - counts, counts)
     k = np.repeat(start, counts) + np.arange(total) - first
-    state.y_out[cases[rows], k] = interp(rows, problem.t_eval[k])
+    state.y_out[cases[rows], :, k] = interp(rows, problem.t_eval[k])
     state.out_pos[cases] = stop
 
 

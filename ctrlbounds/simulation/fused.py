@@ -27,6 +27,8 @@ simulator catches as an event.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg
 
@@ -51,7 +53,11 @@ class FusedLoop:
         self.Wz, self.Wy = W[:, : self.n - self.v], W[:, self.n - self.v:]
         self.nz = self.n - self.v
         self.size = self.nz + self.v + self.q
-        self.evaluate = self.phi.compile()
+
+    @functools.cached_property
+    def evaluate(self):
+        """The transform compiled for one ``(v,)`` eps and one float t (``phi.compile()``)."""
+        return self.phi.compile()
 
     # -- coordinates --------------------------------------------------------
     def initial_state(self, x0, xi0, t0):

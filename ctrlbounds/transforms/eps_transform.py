@@ -112,7 +112,17 @@ class EpsTransform(Transform):
         """``(Phi, dPhi/deps, dPhi/dt)`` sharing one evaluation of bounds and sigmoid."""
         if not (isinstance(eps, np.ndarray) and eps.shape == (self.v,) + np.shape(t)):
             eps = self._as_channels("eps", eps, t)
-        lo, up, dlo, dup = self.band.evaluate(t)
+        return self.evaluate_on(eps, self.band.evaluate(t))
+
+    def evaluate_on(self, eps, bounds):
+        """:meth:`evaluate` from the bounds ``(lower, upper, dlower, dupper)`` at the times of `eps`.
+
+        Lets a caller that evaluates many `eps` at the same times (a batch
+        solver's Newton iterations) evaluate the bounds once, with
+        ``band.evaluate(t)``.  No checks: `eps` must be an array of the
+        bounds' shape.  Eq. (2_2) and its derivatives (class notes).
+        """
+        lo, up, dlo, dup = bounds
         width = up - lo
         s, sc, ds = self.sigmoid.jet(eps)
         y = np.where(eps >= 0, up - width * sc, lo + width * s)
