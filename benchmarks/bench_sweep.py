@@ -10,15 +10,16 @@ both.  For n = 100 and n = 1000 it measures in one run:
 - the loop: building every closed loop and ``cb.simulate`` on each (LSODA,
   the simulator's default), on the same points;
 
-and prints both times, their ratio, the verdict agreement and the largest
-margin difference.  Both use the simulator's default tolerances (rtol 1e-8,
-atol 1e-10) and output grid (2001 points).  ``--f none`` (default): no
-disturbance; ``--f paper``: the disturbance (2_10) (the loop then takes
-about 0.6 s per case, so n = 1000 runs for about 10 minutes).
+and prints both times and their ratio (medians over interleaved rounds,
+after a warm-up), the verdict agreement and the largest margin difference.
+Both use the simulator's default tolerances (rtol 1e-8, atol 1e-10) and
+output grid (2001 points).  ``--f none`` (default): no disturbance;
+``--f paper``: the disturbance (2_10) (the loop then takes about 0.6 s per
+case, so use ``--sizes 100 --repeat 1`` or expect hours).
 
 Run from the repository root::
 
-    python benchmarks/bench_sweep.py [--f none|paper] [--sizes 100 1000]
+    python benchmarks/bench_sweep.py [--f none|paper] [--sizes 100 1000] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -77,27 +78,39 @@ def run_loop(result, f):
     return np.array(inside), np.array(margins)
 
 
+def _timed(func, *args):
+    start = time.perf_counter()
+    value = func(*args)
+    return time.perf_counter() - start, value
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--f", choices=("none", "paper"), default="none")
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 1000])
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="interleaved rounds per size (medians are reported)")
     args = parser.parse_args(argv)
     f = disturbance(args.f)
     print(f"Example 6, {T_END:g} s, f = {'0' if f is None else '(2_10), seed 0'}, "
-          "rtol 1e-8, atol 1e-10, 2001 output times")
+          f"rtol 1e-8, atol 1e-10, 2001 output times, median of {args.repeat} interleaved rounds")
+    # Warm-up: imports, caches and first-call costs are paid before timing.
+    run_loop(sweep(build, SPACE, T_END, n=2, f=f, progress=False), f)
     print(f"{'n':>6} {'sweep [s]':>10} {'loop [s]':>10} {'ratio':>7} {'verdicts':>11} "
           f"{'max |dmargin|':>14} {'inside':>8}")
     for n in args.sizes:
-        start = time.perf_counter()
-        result = sweep(build, SPACE, T_END, n=n, f=f, progress=False)
-        t_sweep = time.perf_counter() - start
-        start = time.perf_counter()
-        inside, margins = run_loop(result, f)
-        t_loop = time.perf_counter() - start
+        sweeps, loops, ratios = [], [], []
+        for _ in range(args.repeat):
+            t_sweep, result = _timed(lambda: sweep(build, SPACE, T_END, n=n, f=f, progress=False))
+            t_loop, (inside, margins) = _timed(run_loop, result, f)
+            sweeps.append(t_sweep)
+            loops.append(t_loop)
+            ratios.append(t_loop / t_sweep)
         agree = int(np.sum(inside == result.inside))
         dmargin = float(np.max(np.abs(margins - result.min_margin)))
-        print(f"{n:>6} {t_sweep:>10.2f} {t_loop:>10.2f} {t_loop / t_sweep:>6.1f}x "
-              f"{agree:>5}/{n:<5} {dmargin:>14.2e} {int(result.inside.sum()):>8}")
+        print(f"{n:>6} {np.median(sweeps):>10.2f} {np.median(loops):>10.2f} "
+              f"{np.median(ratios):>6.1f}x {agree:>5}/{n:<5} {dmargin:>14.2e} "
+              f"{int(result.inside.sum()):>8}")
 
 
 if __name__ == "__main__":

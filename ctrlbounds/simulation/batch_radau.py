@@ -179,7 +179,10 @@ class _State(_rk._State):
         n, d = y0.shape
         s = problem.tableau.stages
         self.jac = np.zeros((n, d, d))
-        self.fresh = np.zeros(n, dtype=bool)      # f and jac valid at (t, y)
+        self.f_fresh = np.zeros(n, dtype=bool)    # f valid at (t, y)
+        self.jac_current = np.zeros(n, dtype=bool)  # jac evaluated at (t, y)
+        self.need_jac = np.ones(n, dtype=bool)    # evaluate jac before the next attempt
+        self.faccon = np.ones(n)                  # rate/(1 - rate) of the last Newton iterations
         self.h_old = np.full(n, np.nan)           # last accepted step, for the controller
         self.error_old = np.full(n, np.nan)
         self.Q = np.zeros((n, s, d))              # last step's collocation polynomial
@@ -224,6 +227,27 @@ def _polynomial(y_old, Q, x):
 
 # -- one step ----------------------------------------------------------------------------
 def _point_values(problem, state, cases):
+    """``f`` at the current points of `cases`; ``df/dy`` too where ``state.need_jac``.
+
+    The Jacobian is kept from step to step while the Newton iterations
+    converge fast, as in scipy's Radau: it is evaluated anew after a step
+    whose iterations converged slowly (more than 2, rate above 1e-3), at
+    a segment start, and before retrying a step whose iterations failed
+    with an old Jacobian.
+    """
+    stale = cases[~state.f_fresh[cases]]
+    need = cases[state.need_jac[cases]]
+    only_f = np.setdiff1d(stale, need, assume_unique=True)
+    if only_f.size:
+        t = np.minimum(state.t[only_f], problem.limits[state.seg[only_f]])
+        with np.errstate(all="ignore"):
+            state.f[only_f] = _rk._call_rhs(problem, state, only_f, t, state.y[only_f])
+        state.f_fresh[only_f] = True
+    if need.size:
+        _point_jacobians(problem, state, need)
+
+
+def _point_jacobians(problem, state, cases):
     """``f`` and ``df/dy`` of `cases` at their current points (forward differences by default)."""
     t, y = state.t[cases], state.y[cases]
     n, d = y.shape
@@ -244,7 +268,9 @@ def _point_values(problem, state, cases):
             state.f[cases] = values[0]
             jac = ((values[1:] - values[0]) / step.T[:, :, None]).transpose(1, 2, 0)
     state.jac[cases] = jac
-    state.fresh[cases] = True
+    state.f_fresh[cases] = True
+    state.jac_current[cases] = True
+    state.need_jac[cases] = False
 
 
 def _inverse(M):
@@ -349,7 +375,14 @@ def _stage_function(problem, state, cases, t):
 
 
 def _newton(problem, state, cases, h, Z0, scale, inv_real, inv_cplx):
-    """Simplified Newton iterations of the collocation system (scipy's Radau).
+    """Simplified Newton iterations of the collocation system.
+
+    scipy's Radau, with one change from Hairer's RADAU5 (``FACCON``): the
+    first iteration may already be accepted, when the increment times the
+    convergence factor ``rate / (1 - rate)`` of the case's previous step
+    (to the power 0.8) is below the tolerance.  scipy needs two
+    iterations at least; on the corridor loops this saves about one
+    iteration per step.
 
     Returns ``(converged, n_iter, Z, rate)`` per row of `cases`.
     """
@@ -364,6 +397,7 @@ def _newton(problem, state, cases, h, Z0, scale, inv_real, inv_cplx):
     n_iter = np.zeros(n, dtype=int)
     rate = np.full(n, np.nan)
     norm_old = np.full(n, np.nan)
+    faccon = np.maximum(state.faccon[cases], _UROUND) ** 0.8
     todo = np.arange(n)
     stages = _stage_function(problem, state, np.repeat(cases, s),
                              np.minimum((t[:, None] + h[:, None] * tab.c).ravel(),
@@ -381,7 +415,9 @@ def _newton(problem, state, cases, h, Z0, scale, inv_real, inv_cplx):
             dW_norm = _rk._rms((dW / scale[r, None, :]).reshape(m, -1))
             rate_k = dW_norm / norm_old[r]
             diverging = (rate_k >= 1) | (rate_k ** (maxiter - k) / (1 - rate_k) * dW_norm > tol)
-            done = (dW_norm == 0) | (rate_k / (1 - rate_k) * dW_norm < tol)
+            if k > 0:
+                faccon[r] = rate_k / (1 - rate_k)
+            done = (dW_norm == 0) | (faccon[r] * dW_norm < tol)
         moving = finite & ~diverging
         rows = todo[moving]
         W[rows] += dW[moving]
@@ -389,6 +425,7 @@ def _newton(problem, state, cases, h, Z0, scale, inv_real, inv_cplx):
         n_iter[todo], rate[todo], norm_old[todo] = k + 1, rate_k, dW_norm
         converged[todo[moving & done]] = True
         todo = todo[moving & ~done]
+    state.faccon[cases[converged]] = faccon[converged]
     return converged, n_iter, Z, rate
 
 
@@ -422,9 +459,7 @@ def _attempt_steps(problem, state, cases):
     if cases.size == 0:
         return
     proposed = np.minimum(state.h_abs[cases], problem.max_step)  # before the cut at segment ends
-    stale = cases[~state.fresh[cases]]
-    if stale.size:
-        _point_values(problem, state, stale)
+    _point_values(problem, state, cases)
     y, f0 = state.y[cases], state.f[cases]
     inv_real, inv_cplx, regular = _newton_matrices(tab, state.jac[cases], h)
     scale = problem.atol + np.abs(y) * problem.rtol
@@ -447,7 +482,12 @@ def _attempt_steps(problem, state, cases):
         safety = 0.9 * (2 * tab.newton_maxiter + 1) / (2 * tab.newton_maxiter + n_iter)
         factor = _predict_factor(h, state.h_old[cases], error_norm, state.error_old[cases], exponent)
     ok = converged & np.isfinite(error_norm) & (error_norm <= 1) & np.all(np.isfinite(y_new), axis=1)
-    h_next = np.where(converged, h * np.maximum(_MIN_FACTOR, safety * factor), 0.5 * h)
+    # A failed Newton iteration with an old Jacobian is retried with the same
+    # step and a new Jacobian; with a current one the step is halved.
+    retry = ~converged & ~state.jac_current[cases]
+    state.need_jac[cases[retry]] = True
+    h_next = np.where(converged, h * np.maximum(_MIN_FACTOR, safety * factor),
+                      np.where(retry, h, 0.5 * h))
     grown = h * np.minimum(_MAX_FACTOR, safety * factor)
     grown = np.where(h < proposed, np.maximum(grown, proposed), grown)
     state.h_abs[cases] = np.where(ok, grown, h_next)
@@ -457,6 +497,7 @@ def _attempt_steps(problem, state, cases):
         keep = np.flatnonzero(ok)
         c = cases[keep]
         state.h_old[c], state.error_old[c] = h[keep], error_norm[keep]
+        state.need_jac[c] = (n_iter[keep] > 2) & (rate[keep] > 1e-3)
         Q = np.einsum("ks,nsd->nkd", tab.P, Z[keep])
         _accept(problem, state, c, t_new[keep], h[keep], y_new[keep], Q)
 
@@ -472,7 +513,8 @@ def _accept(problem, state, cases, t_new, h, y_new, Q):
     state.y_sol[cases] = state.y[cases]
     state.has_sol[cases] = True
     state.t[cases], state.y[cases] = t_new, y_new
-    state.fresh[cases] = False
+    state.f_fresh[cases] = False
+    state.jac_current[cases] = False
     running = state.active[cases]
     at_end = running & (t_new == problem.bounds[state.seg[cases]])
     last = state.seg[cases] == problem.bounds.size - 1
@@ -503,7 +545,9 @@ def _restart(problem, state, cases):
         if problem.event is not None:
             state.g[later] = _rk._event_values(problem, state, later, state.t[later],
                                                state.y[later])
-    state.fresh[cases] = False
+    state.f_fresh[cases] = False
+    state.jac_current[cases] = False
+    state.need_jac[cases] = True
     state.has_sol[cases] = False
     state.h_old[cases] = np.nan
     state.error_old[cases] = np.nan

@@ -35,6 +35,23 @@ import scipy.linalg
 __all__ = ["FusedLoop"]
 
 
+@functools.lru_cache(maxsize=128)
+def _output_coordinates(shape, data):
+    """``(N, Wz, Wy)`` of an output matrix ``L`` (given as shape and bytes, to be hashable).
+
+    ``N`` is an orthonormal basis of the null space of ``L`` (rows), and
+    ``[Wz, Wy] = [N; L]^-1``.  Cached: the cases of a sweep share ``L``.
+    """
+    L = np.frombuffer(data, dtype=float).reshape(shape)
+    n, v = shape[1], shape[0]
+    N = scipy.linalg.null_space(L).T.reshape(n - v, n)
+    W = np.linalg.inv(np.vstack([N, L]))
+    arrays = N, W[:, : n - v], W[:, n - v:]
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
 class FusedLoop:
     """Fused right-hand side of a closed loop of known blocks.
 
@@ -48,9 +65,7 @@ class FusedLoop:
         self.model, self.phi, self.law = spec.model, spec.transform, spec.law
         model = self.model
         self.n, self.v, self.q = model.n, model.v, self.law.order
-        self.N = scipy.linalg.null_space(model.L).T.reshape(self.n - self.v, self.n)
-        W = np.linalg.inv(np.vstack([self.N, model.L]))
-        self.Wz, self.Wy = W[:, : self.n - self.v], W[:, self.n - self.v:]
+        self.N, self.Wz, self.Wy = _output_coordinates(model.L.shape, model.L.tobytes())
         self.nz = self.n - self.v
         self.size = self.nz + self.v + self.q
 

@@ -409,7 +409,8 @@ class BatchLoop:
         if x is not None:
             W = picked["W"]
             dphi = self.nonlinearity.jacobian(x, t)                     # (k, n, rows)
-            coupling = np.einsum("ikr,kjr,jmr->imr", picked["MG"], dphi, W)  # (n, n, rows)
+            coupling = np.einsum("ijr,jmr->imr", np.einsum("ikr,kjr->ijr", picked["MG"], dphi),
+                                 W)                                     # (n, n, rows)
             J[:n, :nz] += coupling[:, :nz]
             J[:n, nz:n] += coupling[:, nz:] * p[None]
         p_safe = np.maximum(p, _TINY)
@@ -429,9 +430,18 @@ class BatchLoop:
         return leaving
 
     def initial_states(self, x0s, t0):
-        """``w0`` of every case from its full closed-loop initial state."""
-        return np.stack([loop.initial_state(x0[:loop.n], x0[loop.n:], t0)
-                         for loop, x0 in zip(self.loops, x0s)])
+        """``w0 = (N x0, Phi^-1(L x0, t0), xi0)`` of every case (one inverse per transform)."""
+        n, nz, v = self.n, self.nz, self.v
+        w0 = np.empty((len(self.loops), self.size))
+        outputs = np.empty((v, len(self.loops)))
+        for i, (loop, x0) in enumerate(zip(self.loops, x0s)):
+            w0[i, :nz] = loop.N @ x0[:n]
+            w0[i, n:] = x0[n:]
+            outputs[:, i] = loop.model.L @ x0[:n]
+        for k, phi in enumerate(self.phis):
+            rows = np.flatnonzero(self.owner == k)
+            w0[rows, nz:n] = phi.inverse(outputs[:, rows], np.full(rows.size, float(t0))).T
+        return w0
 
 
 # -- integration and outcomes ------------------------------------------------------------
