@@ -241,6 +241,113 @@ def test_exit_returns_the_truncated_response(case):
         assert np.asarray(signals).shape[-1] == resp.time.size
 
 
+# -- exits the event location used to crash on ------------------------------------------------
+
+
+def _ramp_to_the_upper_bound(t0, c):
+    """Example 5 with K = 0 started at `t0` with f = c: y' = L D f = 3c, so y ramps into g(t).
+
+    Returns the loop, x0 (y(t0) = 0.9 g(t0)) and the exit time by brentq on the closed form.
+    """
+    example = ex.example5(K=0.0)
+    upper = lambda t: example.phi.band.upper(t)[0]  # noqa: E731
+    y0 = 0.9 * upper(t0)
+    t_star = brentq(lambda t: y0 + 3.0 * c * (t - t0) - upper(t), t0, t0 + 1.0, xtol=1e-15, rtol=1e-15)
+    return example, np.array([y0, 0.0]), t_star  # L5 = [1, 2]
+
+
+@pytest.mark.parametrize("t0, method", [(10.0, "LSODA"), (100.0, "LSODA"), (10.0, "Radau"), (10.0, "BDF")])
+def test_exit_faster_than_the_float_spacing_of_t(t0, method):
+    # Near an exit eps' grows like 1/(dPhi/deps); at t = 10 the floats are 1.8e-15 apart and
+    # the last steps are shorter, so t + h == t while eps still moves.  solve_ivp's event
+    # location then bracketed the exit by [t, t] and brentq raised "f(a) and f(b) must have
+    # different signs" (LSODA); Radau and BDF failed with "step size less than spacing",
+    # which was taken for a failure inside the corridor because the state checked was the
+    # last output (t0), not the one at the failure.
+    example, x0, t_star = _ramp_to_the_upper_bound(t0, 1.0)
+    T = np.linspace(t0, t0 + 1.0, 11)
+    with pytest.raises(cb.CorridorExit, match=r"^y\[0\] left the corridor through its upper bound") as info:
+        cb.simulate(example.clsys, T, x0, 1.0, method=method)
+    np.testing.assert_allclose(info.value.t, t_star, rtol=0, atol=1e-8)
+    resp = cb.simulate(example.clsys, T, x0, 1.0, method=method, on_exit="return")
+    assert not resp.inside and resp.exit_channel == 0 and resp.t_exit == info.value.t
+    np.testing.assert_array_equal(resp.time, [t0, resp.t_exit])
+    np.testing.assert_allclose(resp.exit_value, example.phi.band.upper(resp.t_exit)[0], rtol=0, atol=1e-8)
+
+
+def test_exit_before_the_first_output_time_of_a_segment():
+    # f jumps at 0.005, so [0.005, 0.01] is a segment whose only output time is 0.01; the exit
+    # comes before it.  solve_ivp then returns t = [] as a list and the truncation
+    # `sol.t < t_exit` raised TypeError.
+    example = ex.example5(K=0.0)
+    f = cb.PiecewiseConstant([0.0, 0.005], [0.0, 1.0])  # y = 4 until 0.005, then y' = 3
+    upper = lambda t: example.phi.band.upper(t)[0]  # noqa: E731
+    t_star = brentq(lambda t: 4.0 + 3.0 * (t - 0.005) - upper(t), 0.005, 0.01, xtol=1e-15, rtol=1e-15)
+    resp = cb.simulate(example.clsys, [0.0, 0.01], example.x0, f, on_exit="return", **TIGHT)
+    assert not resp.inside and resp.exit_channel == 0
+    np.testing.assert_allclose(resp.t_exit, t_star, rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(resp.time, [0.0, resp.t_exit])
+
+
+def test_an_output_already_past_the_exit_threshold_has_left_at_the_start():
+    # y(0) inside the corridor but closer to its bound than exit_margin (1e-14) times its
+    # width: |eps(0)| is past the exit threshold, so the event limit - |eps| starts <= 0 and
+    # never crosses 0 downwards.  The exit went unnoticed: with K = 1 the run came back
+    # "inside", with K = 0 eps ran on to NaN (inside=False, t_exit None).
+    for K in (0.0, 1.0):
+        example = ex.example5(K=K)
+        y0 = ex.G0_5 - 5e-15 * 0.2 * ex.G0_5  # the corridor is (0.8 g, g), g(0) = 4.01
+        resp = cb.simulate(example.clsys, 0.01, [y0, 0.0], on_exit="return")
+        assert not resp.inside and resp.t_exit == 0.0 and resp.exit_channel == 0
+        np.testing.assert_array_equal(resp.time, [0.0])
+        assert resp.margin[0, -1] < 1e-14 * 0.2 * ex.G0_5
+
+
+def _example6_corner(a1, a2, a3, b, g1, g2, g3):
+    """A corner of the paper's Example 6 robustness box, as benchmarks/bench_sweep.py builds it."""
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [a1, a2, a3]])
+    G = np.zeros((3, 3))
+    G[2] = [g1, g2, g3]
+    plant = cb.sector_plant(A, G, lambda x, t: np.sin(x), b * ex.B6, ex.L6, ex.D6)
+    x0 = np.array([5 / 3, 2 / 3, -1.0])
+    phi = cb.eps_transform(cb.corridor_5_11(np.linalg.norm(ex.L6 @ x0) + 0.01), "logistic")
+    K1, K2 = 0.01 * np.array([[0.0, 0.0], [-1.0, -1.0]]), np.array([[1.5, -1.75], [-1.0, 1.0]])
+    return cb.closed_loop(plant, phi, cb.output_feedback(K1, K2)), x0
+
+
+@pytest.mark.parametrize(
+    "corner, t_end, t_exit",
+    [
+        # t + h == t at the exit (t = 10.7000000005): brentq "f(a) and f(b) must have different signs"
+        ((-5.0, -2.0, -5.0, 0.5, -3.0, -3.0, -3.0), 11.0, None),
+        # the exit comes before the first output time of the segment [1.2000000000000002, 1.3]: TypeError
+        ((-5.0, -5.0, -3.0, 0.5, 3.0, 3.0, -3.0), 1.5, None),
+        # LSODA accepted a NaN step at t = 0.4213 (eps at 29 of 32.2, going back): the next
+        # segment raised "All components of the initial state `y0` must be finite".  The NaN
+        # was spurious: with the right-hand side kept finite LSODA goes on to the exit that
+        # Radau finds too.
+        ((-5.0, -2.0, -3.0, 0.5, -3.0, -3.0, -3.0), 4.0, 3.6000000183),
+    ],
+    ids=["zero-length-step", "no-output-before-exit", "nan-step"],
+)
+def test_example6_corners_that_crashed_the_exit_location(corner, t_end, t_exit):
+    # Corners of the robustness box with the paper's f = 0.1 + sin(3t) + sat(d/0.3) (seed 0,
+    # generated over 20 s as in benchmarks/bench_sweep.py): y rides its bound at a relative
+    # margin of 1e-14 before it leaves.
+    clsys, x0 = _example6_corner(*corner)
+    noise = cb.band_limited_white_noise(0.1, 0.1, 20.0, seed=0)
+    f = cb.simulation.FunctionSignal(lambda t: 0.1 + np.sin(3 * t), size=1) + noise.map(
+        lambda d: cb.saturate(d / 0.3))
+    with pytest.raises(cb.CorridorExit) as info:
+        cb.simulate(clsys, t_end, x0, f)
+    resp = info.value.response
+    assert not resp.inside and resp.time[-1] == resp.t_exit == info.value.t
+    assert np.all(np.isfinite(resp.outputs)) and np.all(np.isfinite(resp.states))
+    assert np.all(resp.margin[:, :-1] > 0)
+    if t_exit is not None:
+        np.testing.assert_allclose(resp.t_exit, t_exit, rtol=0, atol=1e-6)
+
+
 # -- the general (non-fused) path -------------------------------------------------------------
 
 

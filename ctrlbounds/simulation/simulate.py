@@ -15,8 +15,11 @@ between their sample instants, never interpolated linearly.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
+from scipy.optimize import brentq
 
 import control as ct
 
@@ -167,10 +170,10 @@ def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
         rhs = loop.make_rhs(signal.on_segment(a, b))
         sol = _integrate_segment(loop, rhs, (a, b), w, np.union1d(keep, [b]), options, limit)
         if sol.status != 0:  # corridor exit (1), or a failure while eps blew up (-1)
-            exit_time = float(sol.t_events[0][0]) if sol.status == 1 else _failure_time(rhs, a, b, w, options)
+            exit_time = sol.t_end
             inside = sol.t < exit_time
             times += [sol.t[inside], [exit_time]]
-            states += [sol.y[:, inside], sol.y_events[0][:1].T if sol.status == 1 else sol.y[:, -1:]]
+            states += [sol.y[:, inside], sol.w_end[:, None]]
             break
         mask = np.isin(sol.t, keep)
         times.append(sol.t[mask])
@@ -185,15 +188,31 @@ def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
                      exit_time, channel)
 
 
+class _Segment(NamedTuple):
+    """One integrated segment: outputs ``t``, ``y`` and how it ended.
+
+    `status` is 0 (reached the end), 1 (corridor exit at ``t_end``, state
+    ``w_end``) or -1 (the solver failed at ``t_end``, the last time it
+    reached, with the state ``w_end`` there; `message` says why).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    status: int
+    t_end: float
+    w_end: np.ndarray
+    message: str
+
+
 def _integrate_segment(loop, rhs, span, w, t_eval, options, limit):
     """Integrate one segment; locate a corridor exit only where one may be.
 
     A terminal event costs about as much per step as the right-hand side
     itself, so the first pass runs without it and only records whether any
     evaluated state (accepted or trial) had ``|eps_i| > limit_i``.  Only
-    then is the segment integrated again with the event, which finds the
-    exit time to the solver's accuracy (or shows the alarm was a rejected
-    trial step).
+    then is the segment integrated again by :func:`_locate_exit`, which
+    finds the exit time to the solver's accuracy (or shows the alarm was a
+    rejected trial step).
     """
     lo, hi = loop.nz, loop.nz + loop.v
     bounds = list(zip(range(lo, hi), limit.tolist()))
@@ -212,38 +231,127 @@ def _integrate_segment(loop, rhs, span, w, t_eval, options, limit):
             sol = solve_ivp(watched, span, w, t_eval=t_eval, **options)
     except _Alarm:
         sol = None
-    if sol is not None and sol.status == 0 and not alarm:
-        return sol
-
-    def leaving(t, state):
-        return float(np.min(limit - np.abs(state[lo:hi])))
-
-    leaving.terminal, leaving.direction = True, -1
+    # The last state need not have been evaluated by `watched`: check it too.
+    if (sol is not None and sol.status == 0 and not alarm
+            and np.all(np.abs(sol.y[lo:hi, -1]) < limit)):
+        return _Segment(sol.t, sol.y, 0, float(sol.t[-1]), sol.y[:, -1], sol.message)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        sol = solve_ivp(rhs, span, w, t_eval=t_eval, events=leaving, **options)
-    if sol.status < 0:
-        _raise_unless_exit(loop, sol, limit)
-    return sol
+        seg = _locate_exit(rhs, span, w, t_eval, options, lambda state: _leaving(state, lo, hi, limit))
+    if seg.status < 0:
+        _raise_unless_exit(loop, seg, limit)
+    return seg
 
 
 class _Alarm(Exception):
     """Raised by the watched right-hand side when |eps| passes the exit threshold."""
 
 
-def _failure_time(rhs, a, b, w, options):
-    """Last time reached by a failing solve (t_eval hides it)."""
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        sol = solve_ivp(rhs, (a, b), w, **options)
-    return float(sol.t[-1])
+_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+
+#: Bound on the right-hand side while an exit is located (see :func:`_locate_exit`).
+_RHS_BOUND = 1e100
 
 
-def _raise_unless_exit(loop, sol, limit):
+def _leaving(state, lo, hi, limit):
+    """Event ``min_i (limit_i - |eps_i|)``: positive inside, <= 0 past the exit threshold.
+
+    Never NaN: a non-finite eps counts as past the threshold (-inf).
+    """
+    g = float(np.min(limit - np.abs(state[lo:hi])))
+    return g if g == g else -np.inf
+
+
+def _locate_exit(rhs, span, w, t_eval, options, leaving):
+    """``solve_ivp`` with the terminal event ``leaving(state) <= 0``, stepped by hand.
+
+    The same solver, steps, dense output and root finder (brentq, xtol =
+    rtol = 4 eps) as ``solve_ivp(..., events=leaving)`` with ``terminal``
+    and ``direction = -1``, with what ``solve_ivp`` gets wrong on a blow-up:
+
+    - the event can be bracketed by a step of zero length: near an exit
+      eps' grows like ``1/dPhi/deps`` (1e9 and more), the solver's step
+      falls below the spacing of the floats around t (2e-15 at t = 11) and
+      ``t + h == t`` while eps still moves by 0.1 per step, so solve_ivp's
+      ``brentq(t_old, t)`` raises "f(a) and f(b) must have different signs".
+      The exit is then at ``t``, to double precision; a bracket is always
+      taken from the values at the accepted ends, not from the interpolant
+      (LSODA's interpolant does not reproduce ``y_old`` exactly);
+    - the segment may start at (or past) the threshold, where ``leaving``
+      has no downward crossing to find: that is an exit at the start;
+    - the right-hand side overflows to inf for trial states far past the
+      threshold (``dPhi/deps`` underflows), LSODA's difference-quotient
+      Jacobian then holds inf and NaN, and LSODA *accepts* a NaN step (NaN
+      passes its error test), ending the segment "successfully" with a NaN
+      state.  Here the right-hand side is clipped to ``+-1e100`` (beyond any
+      value of an accepted state inside the threshold), so the Jacobian
+      stays finite and such steps are rejected; a non-finite state is still
+      reported as a failure, never integrated on;
+    - with no output time before the exit, ``t`` and ``y`` are empty arrays
+      (solve_ivp returns lists).
+    """
+    a, b = map(float, span)
+    method = options["method"]
+    solver_class = _METHODS.get(method, method) if isinstance(method, str) else method
+    settings = {key: value for key, value in options.items() if key != "method"}
+
+    def bounded(t, state):
+        return np.clip(rhs(t, state), -_RHS_BOUND, _RHS_BOUND)
+
+    w = np.array(w, dtype=float)  # LSODA may overwrite the array it is given
+    n = w.size
+    ts, ys = [np.empty(0)], [np.empty((n, 0))]
+
+    def result(status, t_end, w_end, message):
+        return _Segment(np.concatenate(ts), np.concatenate(ys, axis=1), status, float(t_end),
+                        np.array(w_end, dtype=float), message)
+
+    g_old = leaving(w)
+    if not g_old > 0:
+        return result(1, a, w, "the segment starts past the exit threshold")
+    solver = solver_class(bounded, a, w, b, **settings)
+    t_old, w_old, i = a, w, 0
+    while solver.status == "running":
+        message = solver.step()
+        if solver.status == "failed":
+            return result(-1, solver.t, solver.y, message or "the solver failed")
+        t_new, w_new = solver.t, solver.y
+        if not np.all(np.isfinite(w_new)):
+            return result(-1, t_old, w_old, "the solver produced a non-finite state")
+        g_new = leaving(w_new)
+        crossed = not g_new > 0
+        sol = None
+        t_stop = t_new
+        if crossed:
+            if t_new > t_old:
+                sol = solver.dense_output()
+
+                def bracketed(s, sol=sol, t_lo=t_old, t_hi=t_new, g_lo=g_old, g_hi=g_new):
+                    return g_lo if s == t_lo else g_hi if s == t_hi else leaving(sol(s))
+
+                t_stop = brentq(bracketed, t_old, t_new, xtol=4 * np.finfo(float).eps,
+                                rtol=4 * np.finfo(float).eps)
+                w_stop = sol(t_stop)
+            else:  # t + h == t: the exit is at t, to double precision
+                w_stop = w_new
+        j = np.searchsorted(t_eval, t_stop, side="right")
+        if j > i:
+            sol = solver.dense_output() if sol is None else sol
+            ts.append(t_eval[i:j])
+            ys.append(np.asarray(sol(t_eval[i:j])).reshape(n, -1))
+            i = j
+        if crossed:
+            return result(1, t_stop, w_stop, "a corridor exit")
+        t_old, w_old, g_old = t_new, w_new.copy(), g_new
+    return result(0, t_old, w_old, "reached the end of the segment")
+
+
+def _raise_unless_exit(loop, seg, limit):
     """A solver failure while |eps| blows up is an exit; anything else is an error."""
-    eps = loop.split(sol.y[:, -1])[1] if sol.y.size else np.zeros(loop.v)
+    eps = loop.split(seg.w_end)[1]
     if not np.any(np.abs(eps) > 0.5 * limit):
         raise RuntimeError(
             f"the integrator failed while the output was inside the corridor "
-            f"(last output t={sol.t[-1] if sol.t.size else float('nan'):.9g}): {sol.message}; "
+            f"(it stopped at t={seg.t_end:.9g}): {seg.message}; "
             "try method='Radau' or looser tolerances"
         )
 
