@@ -100,6 +100,23 @@ def test_rk45_method_matches_loop():
     assert_matches_loop(result, loop_outcomes(build1, result, 2.0))
 
 
+@pytest.mark.slow
+def test_batch_failure_is_resimulated_not_an_exit():
+    """A corner of Example 6's box that rides its bound 5e-14 of the width inside.
+
+    The batch Radau solver's step falls to the float spacing at the noise's
+    jump at t = 9.0 and it gives up; that is not an exit: the case is simulated
+    again with cb.simulate (LSODA stays inside there, margin 1.8e-14), and the
+    sweep reports that verdict.
+    """
+    corner = {"a1": [0.1], "a2": [-2.0], "a3": [-3.0], "b": [0.5], "g1": [-3.0], "g2": [3.0],
+              "g3": [-3.0]}
+    T, f = 10.0, paper_f(10.0)
+    result = sweep(build6, corner, T, n=1, sampler="grid", f=f, progress=False)
+    assert result.path[0] == "simulate"
+    assert_matches_loop(result, loop_outcomes(build6, result, T, f))
+
+
 def user_plant_build(p):
     """A user plant (no .model): the closed loop is not fusable."""
     plant = ct.nlsys(lambda t, x, u, params: p["a"] * x + u[0], lambda t, x, u, params: x,

@@ -498,11 +498,9 @@ def _outcomes(loop, solution, limits):
     The samples of a case are its output times before it stopped, plus the
     exit point for a case that left (the event state); margins come from
     eps (``phi.margin``), exactly, on the same output grid.  A case whose
-    integration failed while ``|eps|`` was above half the exit threshold
-    has left (the rule of ``cb.simulate``); any other failure
-    gets the failure message (the sweep then simulates it with
-    ``cb.simulate``).  Cases that ran to the end are evaluated together,
-    one vectorized call per transform.
+    integration failed gets the failure message (the sweep then simulates
+    it with ``cb.simulate``).  Cases that ran to the end are evaluated
+    together, one vectorized call per transform.
     """
     outcomes = [None] * len(loop.loops)
     complete = np.flatnonzero(solution.status == 0)
@@ -573,21 +571,16 @@ def _case_outcome(loop, i, solution, limit):
         t = np.append(t[keep], exit_time)
         w = np.hstack([w[:, keep], solution.y_event[i][:, None]])
     if status < 0:
-        # A failure while |eps| is above half the exit threshold is an exit,
-        # the rule of cb.simulate; the failure point is then the exit sample.
-        # (A failure at a segment's start typically means an output riding
-        # its bound within ~1e-13 of the width, whose time scale nears the
-        # spacing of floats: both solvers give up there.)  Any other
-        # failure is left to cb.simulate.
-        t_end = float(solution.t_end[i])
-        last = getattr(solution, "y_last", None)  # solve_batch (RK45) does not keep it
-        w_end = w[:, -1] if last is None else last[i]
-        if not np.any(np.abs(w_end[loop.nz:loop.n]) > 0.5 * limit):
-            return f"the batch integrator failed at t={t_end:.9g}: {solution.message[i]}"
-        exit_time = t_end
-        keep = t < exit_time
-        t = np.append(t[keep], exit_time)
-        w = np.hstack([w[:, keep], w_end[:, None]])
+        # A failure of the batch integrator is never taken as a verdict: the
+        # case is simulated again by cb.simulate (the sweep does that when
+        # it gets a message).  Typically the output rides its bound within
+        # ~1e-13 of the width and the step falls to the spacing of floats at
+        # a segment start; LSODA then often carries on inside (three corners
+        # of Example 6's box: margins 1.5e-14 to 4e-14), and where it fails
+        # too, cb.simulate's rule decides (|eps| past half the threshold:
+        # an exit).
+        return (f"the batch integrator failed at t={float(solution.t_end[i]):.9g}: "
+                f"{solution.message[i]}")
     eps = w[loop.nz:loop.n]
     y = fused.phi.phi(eps, t)
     u = loop.law_maps[i] @ np.vstack([w, y])
