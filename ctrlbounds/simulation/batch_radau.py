@@ -633,14 +633,4 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
     problem = _Problem(**{f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)},
                        jac=jac, tableau=radau_tableau(stages),
                        newton_tol=max(10 * _UROUND / rtol_min, _NEWTON_KAPPA))
-    state = _State(problem, y0)
-    while np.any(state.active):
-        starting = np.flatnonzero(state.active & state.need_start)
-        if starting.size:
-            _restart(problem, state, starting)
-        cases = np.flatnonzero(state.active)
-        if cases.size:
-            _attempt_steps(problem, state, cases)
-        if callback is not None:
-            callback(int(state.active.size - np.count_nonzero(state.active)))
-    return state.solution(problem.t_eval)
+    return _rk._drive(problem, _State(problem, y0), _restart, _attempt_steps, callback)

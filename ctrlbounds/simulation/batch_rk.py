@@ -622,14 +622,25 @@ def solve_batch(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoints=No
     """
     problem, y0 = _validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event,
                             max_step, first_step)
-    state = _State(problem, y0)
+    return _drive(problem, _State(problem, y0), _start_segments, _attempt_steps)
+
+
+def _drive(problem, state, start, attempt, callback=None):
+    """The lockstep iterations, shared by the batch solvers.
+
+    Until every case has stopped: `start` the cases that begin a segment,
+    let every active case `attempt` one step, report the number of stopped
+    cases to `callback`.  Returns the solution on ``problem.t_eval``.
+    """
     while np.any(state.active):
         starting = np.flatnonzero(state.active & state.need_start)
         if starting.size:
-            _start_segments(problem, state, starting)
+            start(problem, state, starting)
         cases = np.flatnonzero(state.active)
         if cases.size:
-            _attempt_steps(problem, state, cases)
+            attempt(problem, state, cases)
+        if callback is not None:
+            callback(int(state.active.size - np.count_nonzero(state.active)))
     return state.solution(problem.t_eval)
 
 
