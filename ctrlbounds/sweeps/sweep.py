@@ -253,8 +253,8 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
     SweepResult
         Per case: the parameters, ``status``, ``inside``, ``min_margin``,
         ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
-        ``error``; ``fraction_inside``, ``worst()``, ``failures()``,
-        ``to_pandas()``, ``plot_margins(x, y)``.
+        ``error`` and ``path``; ``fraction_inside``, ``worst()``,
+        ``failures()``, ``to_pandas()``, ``plot_margins(x, y)``.
 
     Raises
     ------
@@ -264,6 +264,17 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
         space does not define (the message names it).  A ``build`` that
         raises for some cases does not stop the sweep: those cases get
         ``status == "error"`` and their error text.
+
+    Notes
+    -----
+    ``path`` says how each case was simulated: ``"batch"`` (with the other
+    cases of its structure, by the vectorized solver), ``"simulate"`` (by
+    :func:`~ctrlbounds.simulate`: closed loops with user blocks, and cases
+    the batch solver could not finish; a batch failure is never taken as
+    a verdict) or ``"none"`` (``build`` or the initial check failed).
+    The verdicts and margins are those of :func:`~ctrlbounds.simulate`
+    on the same output times: margins from eps, exits at the same
+    threshold.  Measured agreement and speed: ``docs/robustness.md``.
     """
     started = time.perf_counter()
     _check_options(build, executor, progress, chunk_size, method)
