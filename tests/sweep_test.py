@@ -1,6 +1,7 @@
 """Tests of ctrlbounds.sweeps: samplers, the batch solver, batch vs loop, results, errors, Dask."""
 
 import dataclasses
+import functools
 
 import control as ct
 import numpy as np
@@ -12,6 +13,8 @@ from ctrlbounds.simulation import FunctionSignal
 from ctrlbounds.sweeps import Choice, Interval, SweepResult, sweep
 from ctrlbounds.simulation.batch_radau import radau_tableau, solve_batch_radau
 from ctrlbounds.sweeps.space import SAMPLERS, as_space, sample_space
+from ctrlbounds.sweeps.batch_loop import BatchLoop, structure_key
+from ctrlbounds.simulation.signals import as_signal
 
 # --- Example 6, built from the public API (module level: picklable for Dask) -----------
 B_NOMINAL = np.array([[1.0, 2.0], [1.0, 1.0], [1.0, 2.0]])
@@ -115,6 +118,55 @@ def test_batch_failure_is_resimulated_not_an_exit():
     result = sweep(build6, corner, T, n=1, sampler="grid", f=f, progress=False)
     assert result.path[0] == "simulate"
     assert_matches_loop(result, loop_outcomes(build6, result, T, f))
+
+
+def build6_own_corridor(p):
+    """Example 6 with the corridor (5_11) built anew in every case, g0 from the parameter `m`."""
+    clsys, x0 = build6(p)
+    phi = cb.eps_transform(cb.corridor_5_11(np.linalg.norm(L6 @ X0) + p.get("m", 0.01)), "logistic")
+    return cb.closed_loop(clsys.spec.plant, phi, CTRL6), x0
+
+
+def test_equal_transforms_built_per_case_share_one_group():
+    params = [{**{k: lo for k, (lo, _) in SPACE6.items()}, "m": 0.01} for _ in range(3)]
+    specs = [build6_own_corridor(p)[0].spec for p in params]
+    assert len({id(spec.transform) for spec in specs}) == 3
+    loop = BatchLoop(specs, as_signal(None, 1))
+    assert len(loop.phis) == 1
+    shared = sweep(build6, SPACE6, 3.0, n=4, progress=False)
+    own = sweep(build6_own_corridor, SPACE6, 3.0, n=4, progress=False)
+    np.testing.assert_array_equal(own.min_margin, shared.min_margin)
+    np.testing.assert_array_equal(own.inside, shared.inside)
+
+
+def test_different_transforms_per_case_match_loop():
+    space = {**SPACE6, "m": (0.01, 0.5)}
+    result = sweep(build6_own_corridor, space, 3.0, n=5, seed=2, progress=False)
+    assert set(result.path) == {"batch"}
+    assert_matches_loop(result, loop_outcomes(build6_own_corridor, result, 3.0))
+
+
+def scaled_sin(c):
+    """A nonlinearity closing over `c`: one code object, different closures."""
+    return lambda x, t: c * np.sin(x)
+
+
+@pytest.mark.parametrize("a, b, same", [
+    (lambda: cb.eps_transform(cb.corridor_5_11(3.0)), lambda: cb.eps_transform(cb.corridor_5_11(3.0)),
+     True),
+    (lambda: cb.eps_transform(cb.corridor_5_11(3.0)), lambda: cb.eps_transform(cb.corridor_5_11(3.1)),
+     False),
+    (lambda: cb.eps_transform(cb.corridor_5_11(3.0), "logistic"),
+     lambda: cb.eps_transform(cb.corridor_5_11(3.0), "rational"), False),
+    (lambda: functools.partial(np.multiply, 2.0), lambda: functools.partial(np.multiply, 3.0), False),
+    (lambda: scaled_sin(2.0), lambda: scaled_sin(2.0), True),
+    (lambda: scaled_sin(2.0), lambda: scaled_sin(3.0), False),
+    (lambda: np.array([1.0, 2.0]), lambda: np.array([1.0, 2.0]), True),
+    (lambda: np.array([1.0, 2.0]), lambda: np.array([1.0, 2.5]), False),
+])
+def test_structure_key(a, b, same):
+    """Equal keys exactly for values that compute the same; never for unknown objects' contents."""
+    assert (structure_key(a()) == structure_key(b())) is same
 
 
 def user_plant_build(p):

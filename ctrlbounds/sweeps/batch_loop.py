@@ -29,8 +29,11 @@ import numpy as np
 from ..blocks.transform_block import saturation_limit
 from ..simulation.batch_rk import solve_batch
 from ..simulation.fused import FusedLoop
+from ..corridors.bounds import Bound
+from ..corridors.corridor import Corridor
+from ..transforms.base import Transform
 from ..transforms.eps_transform import EpsTransform
-from ..transforms.sigmoids import ExponentialSigmoid, LogisticSigmoid, RationalSigmoid
+from ..transforms.sigmoids import ExponentialSigmoid, LogisticSigmoid, RationalSigmoid, Sigmoid
 from ..simulation.batch_radau import solve_batch_radau
 
 __all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
@@ -88,25 +91,45 @@ def _outcome(margin, u, eps, t_exit, exit_channel):
 
 
 # -- grouping ------------------------------------------------------------------------
-def _callable_key(func):
-    """A hashable key equal for callables that compute the same thing.
+#: Classes whose instances keep all their state in ``__dict__`` (keyed by contents).
+_BY_CONTENTS = (Bound, Corridor, Transform, Sigmoid)
 
-    Plain Python functions (lambdas included) created by the same code with
-    the same defaults and the same closure objects get the same key, so a
-    ``build`` that writes ``lambda x, t: np.sin(x)`` for every case still
-    gives one group.  Any other callable is keyed by its identity.
+#: How deep :func:`structure_key` looks into nested objects before keying by identity.
+_KEY_DEPTH = 24
+
+
+def structure_key(value, depth=0):
+    """A hashable key equal for values that compute the same thing.
+
+    Numbers, strings and arrays are keyed by value; lists, tuples, dicts and
+    ctrlbounds' bounds, corridors, transforms and sigmoids (whose state is
+    their ``__dict__``) by their contents; plain Python functions (lambdas included)
+    by their code, globals, defaults and closure contents, so a ``build``
+    that writes ``lambda x, t: np.sin(x)`` or builds the same corridor anew
+    for every case still gives one group.  Anything else (or anything
+    nested deeper than 24 levels) is keyed by its identity: two such values
+    are never merged by mistake, at worst not merged.
     """
-    if not isinstance(func, types.FunctionType):
-        return ("object", id(func))
-    cells = tuple(_value_key(cell.cell_contents) for cell in (func.__closure__ or ()))
-    defaults = tuple(_value_key(value) for value in (func.__defaults__ or ()))
-    kwdefaults = tuple(sorted((k, _value_key(v)) for k, v in (func.__kwdefaults__ or {}).items()))
-    return ("function", func.__code__, id(func.__globals__), cells, defaults, kwdefaults)
-
-
-def _value_key(value):
     if value is None or isinstance(value, (bool, int, float, complex, str, bytes)):
         return (type(value).__name__, value)
+    if depth >= _KEY_DEPTH:
+        return ("id", id(value))
+    inner = depth + 1
+    if isinstance(value, np.ndarray):
+        return ("array", value.dtype.str, value.shape, value.tobytes())
+    if isinstance(value, (list, tuple)):
+        return (type(value).__name__,) + tuple(structure_key(v, inner) for v in value)
+    if isinstance(value, dict):
+        return ("dict",) + tuple(sorted((repr(k), structure_key(v, inner))
+                                        for k, v in value.items()))
+    if isinstance(value, types.FunctionType):
+        cells = tuple(structure_key(cell.cell_contents, inner) for cell in (value.__closure__ or ()))
+        return ("function", value.__code__, id(value.__globals__), cells,
+                structure_key(value.__defaults__, inner), structure_key(value.__kwdefaults__, inner))
+    if isinstance(value, types.MethodType):
+        return ("method", value.__func__, structure_key(value.__self__, inner))
+    if isinstance(value, _BY_CONTENTS):
+        return ("object", type(value), structure_key(vars(value), inner))
     return ("id", id(value))
 
 
@@ -118,7 +141,7 @@ def group_key(spec):
     (plant and controller matrices) and the transform may differ.
     """
     model, law = spec.model, spec.law
-    nonlinearity = None if model.G is None else _callable_key(model.nonlinearity)
+    nonlinearity = None if model.G is None else structure_key(model.nonlinearity)
     return (model.n, model.v, model.l, model.k, law.order, nonlinearity)
 
 
@@ -300,11 +323,11 @@ class BatchLoop:
         return picked
 
     def _transform_groups(self):
-        """Cases grouped by transform object."""
+        """Cases grouped by transform: equal transforms (:func:`structure_key`) share one."""
         phis, index = [], {}
         owner = np.empty(len(self.loops), dtype=int)
         for i, loop in enumerate(self.loops):
-            owner[i] = index.setdefault(id(loop.phi), len(phis))
+            owner[i] = index.setdefault(structure_key(loop.phi), len(phis))
             if owner[i] == len(phis):
                 phis.append(loop.phi)
         self.phis, self.owner = phis, owner
