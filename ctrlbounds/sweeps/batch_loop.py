@@ -7,8 +7,11 @@ parameter sweep usually differ only in the numbers: the same plant sizes,
 the same nonlinearity function, the same controller order.  Such cases form
 a *group*: their matrices are stacked into ``(., ., N)`` arrays and one call
 of the group's right-hand side evaluates all of them with a few long vector
-operations.  The transform is evaluated once per distinct transform object,
-vectorized over its cases at their own times (``phi.evaluate(eps.T, t)``).
+operations.  The transform is evaluated once per distinct transform,
+vectorized over its cases at their own times; equal transforms built anew
+in every case count as one (:func:`structure_key`).  The bounds are
+evaluated once per solver step (:meth:`BatchLoop.at`), not once per Newton
+iteration.
 
 :func:`group_key` says which cases can share a group; :class:`BatchLoop`
 is the group's right-hand side and exit event; :func:`run_group`
