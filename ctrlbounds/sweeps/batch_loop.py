@@ -327,10 +327,13 @@ class BatchLoop:
 
     def _transform_groups(self):
         """Cases grouped by transform: equal transforms (:func:`structure_key`) share one."""
-        phis, index = [], {}
+        phis, index, keys = [], {}, {}
         owner = np.empty(len(self.loops), dtype=int)
         for i, loop in enumerate(self.loops):
-            owner[i] = index.setdefault(structure_key(loop.phi), len(phis))
+            key = keys.get(id(loop.phi))
+            if key is None:  # the same object needs no walk through its contents
+                key = keys[id(loop.phi)] = structure_key(loop.phi)
+            owner[i] = index.setdefault(key, len(phis))
             if owner[i] == len(phis):
                 phis.append(loop.phi)
         self.phis, self.owner = phis, owner
