@@ -36,6 +36,16 @@ def gains(model, K1, K2):
     return as_matrix("K1", K1, shape), as_matrix("K2", K2, shape)
 
 
+def law_inputs(plant, K1, K2, convention):
+    """``(model, sign, K1, K2)``: the checks every Theorem 3 function starts with.
+
+    The plant's :class:`PlantModel`, the sign of the convention (ERRATA.md 9)
+    and the gains of the law (5_2).
+    """
+    model = plant_model(plant)
+    return (model, convention_sign(convention)) + gains(model, K1, K2)
+
+
 def analysis_matrices(model, T1, T2):
     """T1 ``(n, v)`` and T2 ``(v, v)`` of (5_3), with the ERRATA.md 8 hint."""
     n, v = model.n, model.v

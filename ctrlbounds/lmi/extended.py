@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import reject_unknown_kwargs
-from ._inputs import analysis_matrices, convention_sign, gains, plant_model, theta_points
+from ._inputs import analysis_matrices, law_inputs, theta_points
 
 __all__ = ["ExtendedSystem", "extended_matrices"]
 
@@ -125,9 +125,7 @@ def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)", **kwa
     [[-1.0, -1.0], [0.0, -2.0]]
     """
     reject_unknown_kwargs("extended_matrices", kwargs)
-    model = plant_model(plant)
-    sign = convention_sign(convention)
-    K1, K2 = gains(model, K1, K2)
+    model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)
     pts = theta_points(model, theta)
     if pts.shape[0] != 1:

@@ -32,7 +32,7 @@ from typing import Optional
 import numpy as np
 
 from .._validation import as_positive, as_vector, frozen_array as _frozen, reject_unknown_kwargs
-from ._inputs import analysis_matrices, convention_sign, gains, plant_model, theta_floor
+from ._inputs import analysis_matrices, law_inputs, theta_floor
 from .certificate import STATUSES
 from .extended import _blocks
 from .region import box_vertices
@@ -140,11 +140,9 @@ def certify_invariance(plant, K1, K2, T1, T2, theta_min, theta_max, alpha, *, n_
     reject_unknown_kwargs("certify_invariance", kwargs)
     import cvxpy as cp
 
-    model = plant_model(plant)
+    model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     n, v, l = model.n, model.v, model.l
     N = n + v
-    sign = convention_sign(convention)
-    K1, K2 = gains(model, K1, K2)
     search = T1 is None and T2 is None
     if not search:
         T1, T2 = analysis_matrices(model, T1, T2)

@@ -34,7 +34,7 @@ from typing import Optional
 import numpy as np
 
 from .._validation import as_positive, reject_unknown_kwargs
-from ._inputs import analysis_matrices, convention_sign, gains, plant_model, theta_floor
+from ._inputs import analysis_matrices, law_inputs, theta_floor
 from .certificate import Certificate
 from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
 from .theorem3 import _solve
@@ -199,9 +199,7 @@ def certified_region(plant, K1, K2, T1, T2, theta_min, alpha, *, theta_ref=None,
     is recorded in ``history``.
     """
     reject_unknown_kwargs("certified_region", kwargs)
-    model = plant_model(plant)
-    sign = convention_sign(convention)
-    K1, K2 = gains(model, K1, K2)
+    model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     optimize_T = bool(optimize_T)
     if optimize_T:
         if T1 is not None or T2 is not None:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_positive, reject_unknown_kwargs
-from ._inputs import analysis_matrices, convention_sign, gains, plant_model, theta_floor
+from ._inputs import analysis_matrices, law_inputs, theta_floor
 from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
 from .theorem3 import OBJECTIVES, _solve
 
@@ -116,9 +116,7 @@ def theta_sweep(plant, K1, K2, T1, T2, theta_min, alpha, *, scales=None, convent
     ThetaSweep
     """
     reject_unknown_kwargs("theta_sweep", kwargs)
-    model = plant_model(plant)
-    sign = convention_sign(convention)
-    K1, K2 = gains(model, K1, K2)
+    model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)
     alpha = as_positive("alpha", alpha)
     margin = as_positive("margin", margin)

@@ -45,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_positive, reject_unknown_kwargs
-from ._inputs import analysis_matrices, convention_sign, gains, plant_model, theta_points
+from ._inputs import analysis_matrices, convention_sign, gains, law_inputs, plant_model, theta_points
 from .certificate import Certificate
 from .extended import _blocks
 from .solve import (
@@ -389,9 +389,7 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
     True
     """
     reject_unknown_kwargs("theorem3", kwargs)
-    model = plant_model(plant)
-    sign = convention_sign(convention)
-    K1, K2 = gains(model, K1, K2)
+    model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)
     alpha = as_positive("alpha", alpha)
     pts = theta_points(model, theta, theta_min=theta_min)
@@ -430,9 +428,7 @@ def search_T(plant, K1, K2, theta, alpha, *, convention="(2_8)", theta_min=None,
         With the found ``T1``, ``T2`` and the block-diagonal ``P``.
     """
     reject_unknown_kwargs("search_T", kwargs)
-    model = plant_model(plant)
-    sign = convention_sign(convention)
-    K1, K2 = gains(model, K1, K2)
+    model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     alpha = as_positive("alpha", alpha)
     pts = theta_points(model, theta, theta_min=theta_min)
     margin, bound = _options(objective, "block", margin, bound)
