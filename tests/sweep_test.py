@@ -169,6 +169,27 @@ def test_structure_key(a, b, same):
     assert (structure_key(a()) == structure_key(b())) is same
 
 
+@pytest.mark.parametrize("sigmoid", ["logistic", "rational", "exponential"])
+def test_batch_jacobian_matches_central_differences(sigmoid):
+    """The analytic eps-columns of BatchLoop.jacobian (eq. (2_3)) against differences of rhs."""
+    phi = cb.eps_transform(cb.corridor_5_11(np.linalg.norm(L6 @ X0) + 0.01), sigmoid)
+    points = sample_space(as_space(SPACE6), 6, seed=4)
+    specs = [cb.closed_loop(build6({k: points[k][i] for k in SPACE6})[0].spec.plant, phi,
+                            CTRL6).spec for i in range(6)]
+    loop = BatchLoop(specs, as_signal(lambda t: np.sin(3 * t), 1))
+    rng = np.random.default_rng(7)
+    X = loop.initial_states([X0] * 6, 0.0) + rng.normal(scale=0.5, size=(6, loop.size))
+    t, cases = rng.uniform(0.0, 5.0, 6), np.arange(6)
+    J = loop.jacobian(t, X, cases)
+    numeric = np.empty_like(J)
+    for j in range(loop.size):
+        step = np.zeros_like(X)
+        step[:, j] = 1e-6 * np.maximum(1.0, np.abs(X[:, j]))
+        numeric[:, :, j] = (loop.rhs(t, X + step, cases) - loop.rhs(t, X - step, cases)) \
+            / (2 * step[:, j])[:, None]
+    np.testing.assert_allclose(J, numeric, rtol=2e-6, atol=1e-6 * np.abs(numeric).max())
+
+
 def user_plant_build(p):
     """A user plant (no .model): the closed loop is not fusable."""
     plant = ct.nlsys(lambda t, x, u, params: p["a"] * x + u[0], lambda t, x, u, params: x,

@@ -210,16 +210,18 @@ def _log_slope(sigmoid, eps):
         return (np.log(sigmoid.ds(eps + step)) - np.log(sigmoid.ds(eps - step))) / (2 * step)
 
 
-def _transform_curvature(phi, eps, t):
+def _transform_curvature(phi, eps, t, *bounds):
     """Second-order information of ``Phi`` for the Jacobian, each (v, rows).
 
     For :class:`~ctrlbounds.EpsTransform`, ``Phi = lower + width s(eps)``:
     ``d(dPhi/dt)/deps / (dPhi/deps) = (dupper - dlower) / width`` and
-    ``d ln(dPhi/deps)/deps = d ln s'/deps``.  Another transform gets central
-    differences of ``dPhi/dt`` and ``ln dPhi/deps``.
+    ``d ln(dPhi/deps)/deps = d ln s'/deps``, from the `bounds`
+    ``(lower, upper, dlower, dupper)`` at `t` already evaluated for the
+    right-hand side.  Another transform gets central differences of
+    ``dPhi/dt`` and ``ln dPhi/deps``.
     """
     if isinstance(phi, EpsTransform):
-        lo, up, dlo, dup = phi.band.evaluate(t)
+        lo, up, dlo, dup = bounds if bounds else phi.band.evaluate(t)
         return (dup - dlo) / (up - lo), _log_slope(phi.sigmoid, eps)
     step = 1e-5 * np.maximum(1.0, np.abs(eps))
     p = phi.deps(eps, t)
@@ -310,8 +312,9 @@ class BatchLoop:
     def _pick(self, cases):
         """The per-case matrices of the rows `cases`, ``{name: (i, j, rows)}``.
 
-        The solvers call the right-hand side many times with the same rows
-        (every Newton iteration of a step), so the last few gathers are kept.
+        The explicit solver calls the right-hand side with the same rows for
+        every stage of a step, so the last few gathers are kept (the Radau
+        solver gathers once per step through :meth:`at`).
         """
         if cases.size == len(self.loops) and cases[0] == 0 and cases[-1] == cases.size - 1:
             return self._matrices
@@ -429,9 +432,11 @@ class BatchLoop:
         ``d(r/p)/deps = (dr/deps)/p - (r/p) d(ln p)/deps``, eq. (2_3).
         """
         nz, n, size, v = self.nz, self.n, self.size, self.v
-        w, y, p, d_t, picked, lin, x = self._parts(X, self._time_parts(t, cases))
-        dt_deps, dlogp = self._per_transform(_transform_curvature, self.owner[cases],
-                                             np.ascontiguousarray(w[nz:n]), t)
+        parts = self._time_parts(t, cases)
+        w, y, p, d_t, picked, lin, x = self._parts(X, parts)
+        dt_deps, dlogp = self._per_transform(_transform_curvature, parts.owners,
+                                             np.ascontiguousarray(w[nz:n]), t,
+                                             *(parts.bounds or ()))
         H = picked["H"]
         J = H[:, :size].copy()                                          # (size, size, rows)
         J[:, nz:n] += H[:, size:size + v] * p[None]

@@ -77,8 +77,9 @@ class SweepResult:
     error : tuple of (str or None)
     path : ndarray of str
         How each case was integrated: ``"batch"`` (vectorized with others),
-        ``"simulate"`` (``cb.simulate``, for closed loops with user blocks)
-        or ``"none"`` (not simulated).
+        ``"simulate"`` (``cb.simulate``: closed loops with user blocks, and
+        cases the batch solver could not finish) or ``"none"`` (not
+        simulated).
     horizon : float
         Last output time.
     elapsed : float
