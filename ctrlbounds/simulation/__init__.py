@@ -1,6 +1,6 @@
 """Simulation: disturbance signals, the fused eps-coordinate simulator, responses."""
 
-from .batch_radau import RadauSolution, solve_batch_radau
+from .batch_radau import solve_batch_radau
 from .batch_rk import BatchSolution, solve_batch
 from .response import CorridorExit, CorridorResponse
 from .signals import (
@@ -19,7 +19,6 @@ from .simulate import simulate
 __all__ = [
     "BatchSolution",
     "solve_batch",
-    "RadauSolution",
     "solve_batch_radau",
     "Constant",
     "SumSignal",

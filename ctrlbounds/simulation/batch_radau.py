@@ -57,7 +57,7 @@ from numpy.polynomial import legendre
 
 from . import batch_rk as _rk
 
-__all__ = ["RadauTableau", "RadauSolution", "radau_tableau", "solve_batch_radau"]
+__all__ = ["RadauTableau", "radau_tableau", "solve_batch_radau"]
 
 _UROUND = np.finfo(float).eps
 _MIN_FACTOR = 0.2
@@ -143,24 +143,6 @@ def radau_tableau(stages):
     return RadauTableau(stages=s, mu_real=mu_real, newton_maxiter=6 + s - 3, **arrays)
 
 
-@dataclass(frozen=True, eq=False)
-class RadauSolution(_rk.BatchSolution):
-    """A :class:`~ctrlbounds.simulation.batch_rk.BatchSolution` plus the last states.
-
-    Attributes
-    ----------
-    y_last : ndarray, shape (N, d)
-        Each case's state after its last accepted step; for a failed case
-        (status -1) that is the state at ``t_end``, where it failed.
-    """
-
-    y_last: np.ndarray = None
-
-    def __post_init__(self):
-        super().__post_init__()
-        self.y_last.setflags(write=False)
-
-
 # -- state -------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class _Problem(_rk._Problem):
@@ -190,11 +172,6 @@ class _State(_rk._State):
         self.h_sol = np.ones(n)
         self.y_sol = np.zeros((n, d))
         self.has_sol = np.zeros(n, dtype=bool)
-
-    def solution(self, t_eval):
-        base = super().solution(t_eval)
-        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-        return RadauSolution(**fields, y_last=self.y.copy())
 
 
 
@@ -610,18 +587,21 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
 
     Returns
     -------
-    RadauSolution
-        As returned by ``solve_batch`` plus ``y_last``, the state where each
-        case stopped; ``nfev`` counts batched calls per case (the ``s``
-        stages of a Newton iteration count once).
+    BatchSolution
+        As returned by ``solve_batch``; ``nfev`` counts batched calls per
+        case (the ``s`` stages of a Newton iteration count once).
 
     Notes
     -----
-    Per step and case: ``f`` and the Jacobian at the step's start (reused
-    after a rejection), ``(s + 1)/2`` inverses of ``d x d`` matrices, one
-    to ``newton_maxiter`` evaluations of all stages.  A step whose Newton
-    iterations do not converge is retried with half the step; a case fails
-    (status -1) when its step falls below ``10 ulp(t)``.
+    Per step and case: ``f`` at the step's start, ``(s + 1)/2`` inverses of
+    ``d x d`` matrices, one to ``newton_maxiter`` evaluations of all stages;
+    the Jacobian only when the previous step's Newton iterations converged
+    slowly (scipy's rule).  Newton iterations stop at ``kappa = 0.03`` of
+    the error tolerance (Hairer & Wanner IV.8) and may stop after one
+    iteration (RADAU5's ``FACCON``).  A step whose Newton iterations do not
+    converge is retried with a new Jacobian if the old one was not current,
+    else with half the step; a case fails (status -1) when its step falls
+    below ``10 ulp(t)``.
     """
     if jac is not None and not callable(jac):
         raise TypeError(f"jac must be callable or None, got {jac!r}")
