@@ -9,11 +9,11 @@ and simulates all of them.
 Speed.  Cases whose closed loops share a structure (same sizes, same
 nonlinearity function, same controller order: the usual case in a sweep)
 are integrated together by one vectorized right-hand side
-(:mod:`.batch_loop`) with a stiff batch solver (:mod:`.radau`), each case
-with its own step size and exit event.  Closed loops with user blocks, and
-a case the batch solver fails on while its output is not near a bound,
-fall back to :func:`ctrlbounds.simulate`, one by one (``result.path`` says
-which).
+(:mod:`.batch_loop`) with a stiff batch solver
+(:mod:`ctrlbounds.simulation.batch_radau`), each case with its own step
+size and exit event.  Closed loops with user blocks, and every case the
+batch solver could not finish, fall back to :func:`ctrlbounds.simulate`,
+one by one (``result.path`` says which).
 
 Beyond one machine.  ``executor`` takes any
 :class:`concurrent.futures.Executor`; chunks of cases are submitted as
@@ -27,12 +27,11 @@ Examples
 --------
 >>> import numpy as np
 >>> import ctrlbounds as cb
->>> from ctrlbounds.sweeps import sweep
 >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0), "logistic")
 >>> def build(p):
 ...     plant = cb.linear_plant([[p["a"]]], [[1.0]], [[1.0]])
 ...     return cb.closed_loop(plant, phi, cb.state_feedback([[p["a"]]], [[1.0]], [[1.0]], 2.0)), [0.5]
->>> result = sweep(build, {"a": (-1.0, 1.0)}, 2.0, n=8, progress=False)
+>>> result = cb.sweep(build, {"a": (-1.0, 1.0)}, 2.0, n=8, progress=False)
 >>> result.fraction_inside, len(result)
 (1.0, 8)
 """
