@@ -389,6 +389,31 @@ def test_radau_batch_accuracy_stiff_and_not(stages):
     np.testing.assert_allclose(sol.y[[0, 1, 3], 0], exact[[0, 1, 3]], rtol=1e-6, atol=1e-8)
 
 
+def test_radau_bad_arguments():
+    def rhs(t, x, cases):
+        return -x
+
+    args = (rhs, (0.0, 1.0), np.ones((2, 1)))
+    with pytest.raises(ValueError, match="^stages must be 3, 5 or 7, got 4"):
+        solve_batch_radau(*args, t_eval=[0.0, 1.0], stages=4)
+    with pytest.raises(TypeError, match="^jac must be callable or None"):
+        solve_batch_radau(*args, t_eval=[0.0, 1.0], jac=np.eye(1))
+    with pytest.raises(ValueError, match=r"^jac\(t, x, cases\) must return an array of shape"):
+        solve_batch_radau(*args, t_eval=[0.0, 1.0], jac=lambda t, x, cases: np.ones((2, 2, 2)))
+
+    class Fixed:
+        """A right-hand side with ``at`` whose stage function returns the wrong shape."""
+
+        def __call__(self, t, x, cases):
+            return -x
+
+        def at(self, t, cases):
+            return lambda x, rows=None: np.zeros((1, 1))
+
+    with pytest.raises(ValueError, match=r"^rhs\(t, x, cases\) must return an array of shape"):
+        solve_batch_radau(Fixed(), (0.0, 1.0), np.ones((2, 1)), t_eval=[0.0, 1.0])
+
+
 def test_radau_events_match_scipy():
     w = np.array([1.0, 2.0, 3.0])
 

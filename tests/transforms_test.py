@@ -728,3 +728,15 @@ def test_eps_transform_bad_arguments():
         cb.eps_transform((0.0, 1.0))
     with pytest.raises(TypeError, match=r"^eps_transform\(\) got unexpected keyword argument\(s\): sigma"):
         cb.eps_transform(cb.Corridor(0.0, 1.0), sigma="logistic")
+
+
+def test_evaluate_on_matches_evaluate_and_checks_shapes():
+    phi = cb.eps_transform(cb.corridor_5_11(3.0), "logistic")
+    t = np.linspace(0.0, 4.0, 5)
+    eps = np.random.default_rng(3).normal(scale=5.0, size=(2, 5))
+    for got, want in zip(phi.evaluate_on(eps, phi.band.evaluate(t)), phi.evaluate(eps, t)):
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(ValueError, match=r"^eps has shape \(2, 4\) but the bounds have shape \(2, 5\)"):
+        phi.evaluate_on(eps[:, :4], phi.band.evaluate(t))
+    with pytest.raises(ValueError, match="^bounds must be"):
+        phi.evaluate_on(eps, phi.band.evaluate(t)[:2])

@@ -119,10 +119,17 @@ class EpsTransform(Transform):
 
         Lets a caller that evaluates many `eps` at the same times (a batch
         solver's Newton iterations) evaluate the bounds once, with
-        ``band.evaluate(t)``.  No checks: `eps` must be an array of the
-        bounds' shape.  Eq. (2_2) and its derivatives (class notes).
+        ``band.evaluate(t)``.  `eps` must be an array of the bounds' shape
+        (only the shapes are checked: this is a hot path).  Eq. (2_2) and its
+        derivatives (class notes).
         """
+        if len(bounds) != 4:
+            raise ValueError("bounds must be (lower, upper, dlower, dupper) from band.evaluate(t), "
+                             f"got {len(bounds)} arrays")
         lo, up, dlo, dup = bounds
+        if np.shape(eps) != np.shape(lo):
+            raise ValueError(f"eps has shape {np.shape(eps)} but the bounds have shape "
+                             f"{np.shape(lo)}; evaluate the bounds at eps's times")
         width = up - lo
         s, sc, ds = self.sigmoid.jet(eps)
         y = np.where(eps >= 0, up - width * sc, lo + width * s)
