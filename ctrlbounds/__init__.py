@@ -59,7 +59,7 @@ from .simulation import (
     simulate,
 )
 from .plotting import plot_corridor, plot_response
-from .sweeps import Choice, Interval, MissingParameterError, SweepResult, sweep
+from .sweeps import Choice, Interval, SweepResult, sweep
 from . import lmi
 
 __version__ = "0.1.0"
@@ -101,7 +101,6 @@ __all__ = [
     "plot_response",
     "Choice",
     "Interval",
-    "MissingParameterError",
     "SweepResult",
     "sweep",
     "lmi",

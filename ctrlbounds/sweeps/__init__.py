@@ -9,6 +9,6 @@
 
 from .result import SweepCase, SweepResult
 from .space import Choice, Interval
-from .sweep import MissingParameterError, sweep
+from .sweep import sweep
 
-__all__ = ["sweep", "SweepResult", "SweepCase", "Interval", "Choice", "MissingParameterError"]
+__all__ = ["sweep", "SweepResult", "SweepCase", "Interval", "Choice"]

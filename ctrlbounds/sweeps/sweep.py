@@ -51,13 +51,13 @@ from .batch_loop import SOLVERS, group_key, outcome_of, run_group
 from .result import SweepResult
 from .space import as_space, sample_space
 
-__all__ = ["sweep", "MissingParameterError"]
+__all__ = ["sweep"]
 
 #: Cases per task when an executor is given (each task vectorizes its chunk).
 DEFAULT_CHUNK = 128
 
 
-class MissingParameterError(KeyError):
+class _MissingParameterError(KeyError):
     """``build`` asked for a parameter that the space does not define."""
 
     def __init__(self, name, names):
@@ -76,7 +76,7 @@ class _Params(dict):
     """The parameters of one case; a missing name is reported, not a bare KeyError."""
 
     def __missing__(self, key):
-        raise MissingParameterError(key, self.keys())
+        raise _MissingParameterError(key, self.keys())
 
 
 # -- one chunk of cases (runs in a worker when an executor is given) ----------------------
@@ -85,7 +85,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
 
     Returns one ``(outcome, error, path)`` per case.  A case whose build or
     simulation raises keeps its error text; the others are unaffected.
-    A :class:`MissingParameterError` aborts (it concerns every case).
+    A :class:`_MissingParameterError` aborts (it concerns every case).
     """
     out = [None] * len(rows)
     groups = {}
@@ -93,7 +93,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         try:
             clsys, x0, y0 = _build_case(build, params)
             _check_initial(clsys.spec.transform, y0, T[0])
-        except MissingParameterError:
+        except _MissingParameterError:
             raise
         except Exception as exc:  # noqa: BLE001 - reported per case
             out[i] = (None, _describe(exc), "none")
@@ -292,7 +292,7 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
     bar = _progress_bar(len(rows), progress)
     try:
         outcomes = _dispatch(build, rows, T, f, options, executor, chunk_size, bar)
-    except MissingParameterError as exc:
+    except _MissingParameterError as exc:
         raise ValueError(str(exc)) from None
     finally:
         if bar is not None:
