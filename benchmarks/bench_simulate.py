@@ -36,7 +36,7 @@ from ctrlbounds.simulation.simulate import DEFAULTS
 
 HORIZON = 20.0
 T = np.linspace(0.0, HORIZON, 2001)
-OPTIONS = {"method": DEFAULTS["method"], "rtol": DEFAULTS["rtol"], "atol": DEFAULTS["atol"]}
+OPTIONS = {"method": DEFAULTS.method, "rtol": DEFAULTS.rtol, "atol": DEFAULTS.atol}
 
 
 def noise_signal(seed=0):

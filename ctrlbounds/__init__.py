@@ -12,6 +12,9 @@ Layers (lower ones never import higher ones):
 - :mod:`ctrlbounds.transforms` -- the coordinate changes and conditions (a)-(d);
 - :mod:`ctrlbounds.blocks` -- plants, the eps-transform and the controllers of
   Theorems 2, 3 and 4 as python-control IO systems;
+- :mod:`ctrlbounds.engine` -- the closed loop in eps-coordinates for any plant
+  and controller (the user's python-control systems too);
+- :mod:`ctrlbounds.integrators` -- ODE stepping with exit events;
 - :mod:`ctrlbounds.simulation` -- disturbance signals and the exit-aware simulator;
 - :mod:`ctrlbounds.lmi` -- the certificates (LMIs) of Theorems 2-4;
 - :mod:`ctrlbounds.sweeps` -- sweeps over uncertainty boxes, vectorized over cases;
@@ -38,10 +41,8 @@ from .transforms import (
     eps_transform,
 )
 from .blocks import (
-    ClosedLoopSpec,
     LinearLaw,
     PlantModel,
-    closed_loop,
     linear_plant,
     output_feedback,
     relative_degree_feedback,
@@ -49,6 +50,7 @@ from .blocks import (
     state_feedback,
     transform_system,
 )
+from .engine import BlockError, ClosedLoopSpec, closed_loop
 from .simulation import (
     CorridorExit,
     CorridorResponse,
@@ -90,6 +92,7 @@ __all__ = [
     "sector_plant",
     "state_feedback",
     "transform_system",
+    "BlockError",
     "CorridorExit",
     "CorridorResponse",
     "PiecewiseConstant",

@@ -380,14 +380,15 @@ def test_general_path_matches_fused_path(noisy):
     np.testing.assert_allclose(got.margin, want.margin, rtol=0, atol=1e-6)
 
 
-def test_general_path_reports_the_exit_at_the_next_sample():
+def test_user_controller_exit_is_located_exactly():
+    """Open loop in eps (K = 0): y = 4 + 0.01 (e^(t/2) - 1) - ... reaches 4.01 at a closed-form time."""
     user = ex.example5(controller=_user_state_feedback(ex.A5, ex.B5, ex.L5, 0.0))
     t_star = 2 * np.log(3.91 / 3.9)
     T = np.linspace(0.0, 0.02, 201)
     resp = cb.simulate(user.clsys, T, user.x0, on_exit="return", **TIGHT)
-    assert not resp.inside and resp.exit_channel == 0
-    assert t_star <= resp.t_exit < t_star + (T[1] - T[0])
-    assert resp.time[-1] == resp.t_exit and resp.margin[0, -1] <= 0
+    assert not resp.inside and resp.exit_channel == 0 and resp.path == "functions"
+    np.testing.assert_allclose(resp.t_exit, t_star, rtol=0, atol=1e-8)
+    assert resp.time[-1] == resp.t_exit and resp.min_margin >= 0
     with pytest.raises(cb.CorridorExit, match=r"^y\[0\] left the corridor through its upper bound"):
         cb.simulate(user.clsys, T, user.x0, **TIGHT)
 

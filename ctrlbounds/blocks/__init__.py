@@ -1,6 +1,9 @@
-"""IO systems of the paper's sections 4-6: plants, the eps-transform, controllers."""
+"""IO systems of the paper's sections 4-6: plants, the eps-transform, controllers.
 
-from .closed_loop import ClosedLoopSpec, closed_loop
+They are composed into a closed loop by :func:`ctrlbounds.closed_loop`
+(:mod:`ctrlbounds.engine`).
+"""
+
 from .controllers import output_feedback, state_feedback
 from .laws import LinearLaw
 from .models import PlantModel
@@ -9,8 +12,6 @@ from .relative_degree import relative_degree_feedback
 from .transform_block import transform_system
 
 __all__ = [
-    "ClosedLoopSpec",
-    "closed_loop",
     "output_feedback",
     "state_feedback",
     "LinearLaw",

@@ -28,15 +28,23 @@ class CorridorResponse(ct.TimeResponseData):
         Smallest margin over channels and samples.
     t_exit, exit_channel, exit_value : float, int, float or None
         Where a run left its corridor (None when it did not).
+    drift : (v, M) ndarray
+        ``|h(t, x) - Phi(eps, t)|`` for a plant with a nonlinear output
+        (the integration's consistency error); zeros for ``y = C x``.
+    path : str
+        ``"matrix"`` (plant and controller integrated as matrices) or
+        ``"functions"`` (the blocks' own functions called).
 
     Use :meth:`signal` for one group of outputs (``resp.signal("eps")``);
     note that ``resp.y`` and ``resp.u`` are python-control's names for *all*
     outputs and inputs.
     """
 
-    def __init__(self, *args, lower, upper, margin, t_exit=None, exit_channel=None,
-                 exit_value=None, **kwargs):
+    def __init__(self, *args, lower, upper, margin, drift=None, path="matrix", t_exit=None,
+                 exit_channel=None, exit_value=None, **kwargs):
         super().__init__(*args, **kwargs)
+        self.drift = np.zeros_like(margin) if drift is None else drift
+        self.path = path
         self.lower = lower
         self.upper = upper
         self.margin = margin

@@ -1,49 +1,85 @@
 """``cb.simulate``: fast, exit-aware simulation of a corridor closed loop.
 
-Two paths, one result type (:class:`CorridorResponse`):
+Every closed loop from :func:`~ctrlbounds.closed_loop` runs on one engine:
+the loop in eps-coordinates (:mod:`ctrlbounds.engine.loop`), ctrlbounds'
+matrix blocks as one precomputed matrix product, the user's own blocks with
+their functions called directly; ``ct.input_output_response`` is not used.
+A corridor exit is a terminal event located to double precision
+(:mod:`ctrlbounds.integrators.stepping`).
 
-- *fused* (every block is a ctrlbounds block): the closed loop is integrated
-  as one right-hand side in eps-coordinates (:mod:`.fused`); a corridor exit
-  is a terminal event located to the solver's accuracy;
-- *general* (a user plant or controller inside :func:`cb.closed_loop`):
-  ``ct.input_output_response`` on the interconnection; exits are detected
-  on the output samples.
-
-Held (zero-order-hold) disturbances are integrated segment by segment
-between their sample instants, never interpolated linearly.
+The integration restarts at the breakpoints of the disturbance (held
+noise, declared jumps and pulses) and of the corridor (declared kinks of a
+reference), so that no discontinuity is smeared by an adaptive step.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import warnings
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
-from scipy.optimize import brentq
 
-import control as ct
-
-from .._validation import as_positive, as_time_grid, as_vector, reject_unknown_kwargs
+from .._validation import as_positive, as_time_grid, as_vector
 from ..blocks.transform_block import saturation_limit
-from .fused import FusedLoop
+from ..integrators.stepping import integrate_segment
+from .options import DEFAULTS, SimulationOptions
 from .response import CorridorExit, CorridorResponse
 from .signals import as_signal
 
-__all__ = ["simulate", "DEFAULTS"]
-
-#: Default integration settings of :func:`simulate`.
-DEFAULTS = {"method": "LSODA", "rtol": 1e-8, "atol": 1e-10, "exit_margin": 1e-14}
+__all__ = ["simulate", "DEFAULTS", "DisturbanceJumpWarning"]
 
 _ON_EXIT = ("raise", "return")
 
 
-def _segments(T, signal):
-    """Integration intervals ``[a, b]``: `T`'s span cut at the signal's breakpoints."""
-    cuts = np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)
-    return np.concatenate([[T[0]], cuts[(cuts > T[0]) & (cuts < T[-1])], [T[-1]]])
+class DisturbanceJumpWarning(UserWarning):
+    """A disturbance changed a lot between two accepted steps without a declared breakpoint."""
 
 
-def _check_initial(phi, y0, t0):
+def time_grid(T):
+    """Output times from a horizon (``linspace(0, T, 2001)``) or an array (checked)."""
+    if np.ndim(T) == 0:
+        return np.linspace(0.0, as_positive("T", T), 2001)
+    return as_time_grid("T", T)
+
+
+def check_horizon(T):
+    """Refuse a time grid whose span the solvers cannot step across in double precision."""
+    span, scale = T[-1] - T[0], max(abs(T[0]), abs(T[-1]))
+    if span < 1e-9 * max(scale, 1.0) or span < 1e-200:
+        raise ValueError(
+            f"the time span {span:.3g} (from t={T[0]:.9g} to {T[-1]:.9g}) is too short for "
+            "the solvers' step size control (it must exceed 1e-9 * max(1, |t|)); "
+            "rescale time (for instance measure it in microseconds)"
+        )
+
+
+def breakpoints(T, signal, band):
+    """Restart times in ``(T[0], T[-1])``: the signal's jumps and the corridor's kinks."""
+    cuts = [np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)]
+    corridor_cuts = getattr(band, "breakpoints", None)
+    if corridor_cuts is not None:
+        cuts.append(np.asarray(corridor_cuts(T[0], T[-1]), dtype=float))
+    cuts = np.unique(np.concatenate(cuts))
+    return cuts[(cuts > T[0]) & (cuts < T[-1])]
+
+
+def refined(T, points=3):
+    """`T` with `points` equally spaced times inserted in each interval."""
+    fractions = np.arange(1, points + 1) / (points + 1)
+    inner = (T[:-1, None] + np.diff(T)[:, None] * fractions).ravel()
+    return np.sort(np.concatenate([T, inner]))
+
+
+def check_corridor_before(band, t_exit, t_last):
+    """At an exit, refuse a corridor that is empty between the last output time and the exit.
+
+    An empty corridor (``lower >= upper``) drives ``|eps|`` to infinity,
+    which looks like an exit; it is reported as the error it is.
+    """
+    band.check(np.linspace(t_last, t_exit, 65) if t_exit > t_last else np.array([t_exit]))
+
+
+def check_initial(phi, y0, t0):
+    """Raise ``ValueError`` unless ``y(t0)`` is strictly inside the corridor."""
     lo, up = phi.band.lower(t0), phi.band.upper(t0)
     for k in range(phi.v):
         if not lo[k] < y0[k] < up[k]:
@@ -56,8 +92,10 @@ def _check_initial(phi, y0, t0):
             )
 
 
-def _initial_states(clsys, x0, n_plant):
-    n_total = clsys.nstates
+def initial_states(clsys, x0):
+    """The closed loop's initial state from the plant's (controller states zero) or all of it."""
+    spec = clsys.spec
+    n_plant, n_total = spec.plant_dynamics.n, n_plant_and_ctrl(spec)
     x0 = as_vector("x0", x0)
     if x0.size == n_plant:
         return np.concatenate([x0, np.zeros(n_total - n_plant)])
@@ -71,84 +109,127 @@ def _initial_states(clsys, x0, n_plant):
     )
 
 
-def simulate(clsys, T, x0, f=None, *, method=None, rtol=None, atol=None, on_exit="raise", **kwargs):
+def n_plant_and_ctrl(spec):
+    return spec.plant_dynamics.n + spec.controller_dynamics.q
+
+
+def initial_output(clsys, X0, t0=0.0):
+    """``y(t0)`` of the closed loop's plant for the full initial state `X0`."""
+    plant = clsys.spec.plant_dynamics
+    return plant.output(t0, X0[: plant.n])
+
+
+def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=None,
+             exit_margin=None, max_step=None, max_steps=None, on_exit="raise", **kwargs):
     """Simulate a corridor closed loop from :func:`~ctrlbounds.closed_loop`.
 
     Parameters
     ----------
     clsys : InterconnectedSystem
-        From :func:`~ctrlbounds.closed_loop`.
+        From :func:`~ctrlbounds.closed_loop` (ctrlbounds' blocks or the
+        user's own systems).
     T : array_like or float
         Increasing output times (the first is the initial time), or a
         horizon ``t_end`` for ``linspace(0, t_end, 2001)``.
     x0 : array_like
         The plant's initial state (controller states start at zero), or the
-        whole closed-loop state.
+        whole closed-loop state (plant, then controller).
     f : None, callable, array_like or Signal, optional
         Disturbance ``f(t)``: None (zero), a smooth callable, constants, or
-        a :class:`~ctrlbounds.simulation.signals.Signal` such as
-        :func:`~ctrlbounds.band_limited_white_noise` (held signals are
-        integrated between their sample instants).
+        a :class:`~ctrlbounds.Signal` such as
+        :func:`~ctrlbounds.band_limited_white_noise` or a
+        ``FunctionSignal`` with declared breakpoints (jumps, pulses, kinks);
+        the integration restarts at every breakpoint.  A callable without
+        declared breakpoints is assumed smooth: a change of more than
+        ``jump_warning`` between two accepted steps gives a
+        :class:`DisturbanceJumpWarning`.
+    params : dict, optional
+        Parameters for the blocks' functions, as in
+        ``ct.input_output_response``.
     method : str, optional
         :func:`scipy.integrate.solve_ivp` method (default ``"LSODA"``, which
         switches to a stiff method when the output comes very close to a
         bound and ``(dPhi/deps)^-1`` makes the eps-loop stiff).
     rtol, atol : float, optional
         Tolerances (default ``1e-8`` and ``1e-10``).
-    on_exit : {"raise", "return"}
-        On a corridor exit raise :class:`CorridorExit` (default) or return
-        the truncated response with ``inside=False``.
     exit_margin : float, optional
-        A channel counts as having left when its distance to a bound falls
-        below ``exit_margin`` times the corridor width (default ``1e-14``:
-        in double precision y is then on the bound).
+        A channel has left when its distance to a bound falls below
+        ``exit_margin`` times the corridor width (default ``1e-14``).
     max_step : float, optional
         Largest solver step (default unlimited).
+    max_steps : int, optional
+        Most accepted steps (default 500000); a run that needs more ends
+        with a ``RuntimeError`` naming the time reached.
+    on_exit : {"raise", "return"}
+        On a corridor exit raise :class:`~ctrlbounds.CorridorExit`
+        (default) or return the truncated response with ``inside=False``.
 
     Returns
     -------
     CorridorResponse
         Outputs ``y[k]``, ``u[i]``, ``eps[k]``, the states and inputs, plus
-        ``lower``, ``upper``, ``margin``, ``inside``, ``min_margin``,
-        ``t_exit``, ``exit_channel``.
+        ``lower``, ``upper``, ``margin``, ``drift``, ``inside``,
+        ``min_margin``, ``t_exit``, ``exit_channel``, ``path``.
 
     Raises
     ------
     CorridorExit
         If the output leaves the corridor and ``on_exit="raise"``.
     ValueError
-        If ``y(0)`` is not inside the corridor (see :func:`~ctrlbounds.initial_margin`).
+        If ``y(0)`` is not inside the corridor, the corridor is empty at an
+        output time or along the run (``lower >= upper``: the message names
+        the time), or a block or the disturbance returns a non-finite or
+        wrongly shaped value (the message names it, the time and the state).
+    RuntimeError
+        If the solver fails while the output is inside the corridor, or the
+        run needs more than ``max_steps`` steps.
+
+    Notes
+    -----
+    The response's ``path`` is ``"matrix"`` when plant and controller are
+    matrices (ctrlbounds' blocks, ``ct.ss``/``ct.tf``) and ``"functions"``
+    when the user's functions are called; both integrate the same
+    equations (:mod:`ctrlbounds.engine.loop`).  ``drift`` is
+    ``|h(t, x) - Phi(eps, t)|`` for a plant with a nonlinear output, zero
+    otherwise.
+
+    Examples
+    --------
+    >>> import numpy as np, ctrlbounds as cb
+    >>> A, B, L = [[0.0]], [[1.0]], [[1.0]]
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> clsys = cb.closed_loop(cb.linear_plant(A, B, L, D=[[1.0]]), phi,
+    ...                        cb.state_feedback(A, B, L, K=2.0))
+    >>> resp = cb.simulate(clsys, 5.0, [0.5], f=lambda t: np.sin(t))
+    >>> resp.inside, resp.path
+    (True, 'matrix')
     """
-    exit_margin = as_positive("exit_margin", kwargs.pop("exit_margin", DEFAULTS["exit_margin"]))
-    max_step = kwargs.pop("max_step", np.inf)
-    if not (isinstance(max_step, (int, float)) and max_step > 0):
-        raise ValueError(f"max_step must be a positive number (inf for no limit), got {max_step!r}")
-    reject_unknown_kwargs("simulate", kwargs)
     spec = getattr(clsys, "spec", None)
     if spec is None:
         raise TypeError(
             "clsys must come from cb.closed_loop (it records the corridor and the blocks); "
             "for other systems use control.input_output_response"
         )
+    options = DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin,
+                               max_step=max_step, max_steps=max_steps,
+                               **_pop_known(kwargs, ("jump_warning",)))
+    if kwargs:
+        raise TypeError(f"simulate() got unexpected keyword argument(s): {', '.join(sorted(kwargs))}")
     if on_exit not in _ON_EXIT:
         raise ValueError(f"on_exit must be one of {_ON_EXIT}, got {on_exit!r}")
-    T = np.linspace(0.0, as_positive("T", T), 2001) if np.ndim(T) == 0 else as_time_grid("T", T)
-    options = {
-        "method": method or DEFAULTS["method"],
-        "rtol": as_positive("rtol", DEFAULTS["rtol"] if rtol is None else rtol),
-        "atol": as_positive("atol", DEFAULTS["atol"] if atol is None else atol),
-        "max_step": max_step,
-    }
-    n_f = sum(1 for lab in clsys.input_labels if lab.startswith("f["))
+    T = time_grid(T)
+    check_horizon(T)
+    n_f = spec.plant_dynamics.l
     if n_f == 0 and f is not None:  # as_signal would broadcast a scalar to nothing
-        raise ValueError("f was given but the plant has no disturbance input (it was built without D)")
+        raise ValueError("f was given but the plant has no disturbance input (it has no f[j] inputs)")
     signal = as_signal(f, n_f)
-    n_plant = spec.plant.nstates
-    X0 = _initial_states(clsys, x0, n_plant)
-    y0 = spec.model.L @ X0[:n_plant] if spec.model is not None else _general_y0(clsys, X0, signal, T)
-    _check_initial(spec.transform, y0, T[0])
-    run = _run_fused if spec.fusable else _run_general
-    response = run(clsys, spec, T, X0, signal, options, exit_margin)
+    phi = spec.transform
+    phi.band.check(refined(T))
+    loop = spec.loop(params)
+    X0 = initial_states(clsys, x0)
+    n_plant = spec.plant_dynamics.n
+    check_initial(phi, loop_output(loop, X0[:n_plant], T[0]), T[0])
+    response = _run(clsys, loop, T, X0, signal, options)
     if response.t_exit is not None and on_exit == "raise":
         k = response.exit_channel
         raise CorridorExit(response.t_exit, k, response.exit_value,
@@ -156,278 +237,145 @@ def simulate(clsys, T, x0, f=None, *, method=None, rtol=None, atol=None, on_exit
     return response
 
 
-# -- fused path -----------------------------------------------------------------
-def _run_fused(clsys, spec, T, X0, signal, options, exit_margin):
-    loop = FusedLoop(spec)
-    n_plant = spec.plant.nstates
-    limit = saturation_limit(spec.transform, T[0], exit_margin)
+def _pop_known(kwargs, names):
+    return {name: kwargs.pop(name) for name in names if name in kwargs}
+
+
+def loop_output(loop, x0, t0):
+    """``y(t0)`` from the loop's plant."""
+    plant = getattr(loop, "plant", None)
+    return plant.output(t0, x0) if plant is not None else loop.model.L @ x0
+
+
+# -- the run ---------------------------------------------------------------------------------
+def _run(clsys, loop, T, X0, signal, options):
+    phi = loop.phi
+    n_plant = loop.n
+    limit = saturation_limit(phi, T[0], options.exit_margin)
     w = loop.initial_state(X0[:n_plant], X0[n_plant:], T[0])
+    watch = _Watch(signal, options.jump_warning)
+    eps_slice = loop.eps
+
+    def leaving(state):
+        g = float(np.min(limit - np.abs(state[eps_slice])))
+        return g if g == g else -np.inf
+
     times, states, exit_time = [], [], None
-    edges = _segments(T, signal)
+    edges = np.concatenate([[T[0]], breakpoints(T, signal, phi.band), [T[-1]]])
+    budget = options.max_steps
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
         keep = T[(T >= a) & ((T <= b) if last else (T < b))]
-        rhs = loop.make_rhs(signal.on_segment(a, b))
-        sol = _integrate_segment(loop, rhs, (a, b), w, np.union1d(keep, [b]), options, limit)
-        if sol.status != 0:  # corridor exit (1), or a failure while eps blew up (-1)
-            exit_time = sol.t_end
-            inside = sol.t < exit_time
-            times += [sol.t[inside], [exit_time]]
-            states += [sol.y[:, inside], sol.w_end[:, None]]
-            break
-        mask = np.isin(sol.t, keep)
-        times.append(sol.t[mask])
-        states.append(sol.y[:, mask])
-        w = sol.y[:, -1]
-    t = np.concatenate(times)
-    wtraj = np.concatenate(states, axis=1)
-    x, y, u, eps, xi = loop.signals(t, wtraj)
-    margin = spec.transform.margin(eps, t)
-    channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
-    return _response(clsys, spec, t, np.vstack([x, xi]), y, u, eps, signal, margin,
-                     exit_time, channel)
-
-
-class _Segment(NamedTuple):
-    """One integrated segment: outputs ``t``, ``y`` and how it ended.
-
-    `status` is 0 (reached the end), 1 (corridor exit at ``t_end``, state
-    ``w_end``) or -1 (the solver failed at ``t_end``, the last time it
-    reached, with the state ``w_end`` there; `message` says why).
-    """
-
-    t: np.ndarray
-    y: np.ndarray
-    status: int
-    t_end: float
-    w_end: np.ndarray
-    message: str
-
-
-def _integrate_segment(loop, rhs, span, w, t_eval, options, limit):
-    """Integrate one segment; locate a corridor exit only where one may be.
-
-    A terminal event costs about as much per step as the right-hand side
-    itself, so the first pass runs without it and only records whether any
-    evaluated state (accepted or trial) had ``|eps_i| > limit_i``.  Only
-    then is the segment integrated again by :func:`_locate_exit`, which
-    finds the exit time to the solver's accuracy (or shows the alarm was a
-    rejected trial step).
-    """
-    lo, hi = loop.nz, loop.nz + loop.v
-    bounds = list(zip(range(lo, hi), limit.tolist()))
-    alarm = []
-
-    def watched(t, state):
-        for k, lim in bounds:
-            if not -lim < state[k] < lim:
-                alarm.append(t)
-                raise _Alarm  # stop at once: past the threshold eps may blow up
-        return rhs(t, state)
-
-    # Trial states far beyond the exit threshold overflow; the solver rejects them.
-    try:
+        rhs = loop.make_rhs(watch.recording(signal.on_segment(a, b)))
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            sol = solve_ivp(watched, span, w, t_eval=t_eval, **options)
-    except _Alarm:
-        sol = None
-    # The last state need not have been evaluated by `watched`: check it too.
-    if (sol is not None and sol.status == 0 and not alarm
-            and np.all(np.abs(sol.y[lo:hi, -1]) < limit)):
-        return _Segment(sol.t, sol.y, 0, float(sol.t[-1]), sol.y[:, -1], sol.message)
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        seg = _locate_exit(rhs, span, w, t_eval, options, lambda state: _leaving(state, lo, hi, limit))
-    if seg.status < 0:
-        _raise_unless_exit(loop, seg, limit)
-    return seg
-
-
-class _Alarm(Exception):
-    """Raised by the watched right-hand side when |eps| passes the exit threshold."""
-
-
-_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
-
-#: Bound on the right-hand side while an exit is located (see :func:`_locate_exit`).
-_RHS_BOUND = 1e100
-
-
-def _leaving(state, lo, hi, limit):
-    """Event ``min_i (limit_i - |eps_i|)``: positive inside, <= 0 past the exit threshold.
-
-    Never NaN: a non-finite eps counts as past the threshold (-inf).
-    """
-    g = float(np.min(limit - np.abs(state[lo:hi])))
-    return g if g == g else -np.inf
-
-
-def _locate_exit(rhs, span, w, t_eval, options, leaving):
-    """``solve_ivp`` with the terminal event ``leaving(state) <= 0``, stepped by hand.
-
-    The same solver, steps, dense output and root finder (brentq, xtol =
-    rtol = 4 eps) as ``solve_ivp(..., events=leaving)`` with ``terminal``
-    and ``direction = -1``, with what ``solve_ivp`` gets wrong on a blow-up:
-
-    - the event can be bracketed by a step of zero length: near an exit
-      eps' grows like ``1/dPhi/deps`` (1e9 and more), the solver's step
-      falls below the spacing of the floats around t (2e-15 at t = 11) and
-      ``t + h == t`` while eps still moves by 0.1 per step, so solve_ivp's
-      ``brentq(t_old, t)`` raises "f(a) and f(b) must have different signs".
-      The exit is then at ``t``, to double precision; a bracket is always
-      taken from the values at the accepted ends, not from the interpolant
-      (LSODA's interpolant does not reproduce ``y_old`` exactly);
-    - the segment may start at (or past) the threshold, where ``leaving``
-      has no downward crossing to find: that is an exit at the start;
-    - the right-hand side overflows to inf for trial states far past the
-      threshold (``dPhi/deps`` underflows), LSODA's difference-quotient
-      Jacobian then holds inf and NaN, and LSODA *accepts* a NaN step (NaN
-      passes its error test), ending the segment "successfully" with a NaN
-      state.  Here the right-hand side is clipped to ``+-1e100`` (beyond any
-      value of an accepted state inside the threshold), so the Jacobian
-      stays finite and such steps are rejected; a non-finite state is still
-      reported as a failure, never integrated on;
-    - with no output time before the exit, ``t`` and ``y`` are empty arrays
-      (solve_ivp returns lists).
-    """
-    a, b = map(float, span)
-    method = options["method"]
-    solver_class = _METHODS.get(method, method) if isinstance(method, str) else method
-    settings = {key: value for key, value in options.items() if key != "method"}
-
-    def bounded(t, state):
-        return np.clip(rhs(t, state), -_RHS_BOUND, _RHS_BOUND)
-
-    w = np.array(w, dtype=float)  # LSODA may overwrite the array it is given
-    n = w.size
-    ts, ys = [np.empty(0)], [np.empty((n, 0))]
-
-    def result(status, t_end, w_end, message):
-        return _Segment(np.concatenate(ts), np.concatenate(ys, axis=1), status, float(t_end),
-                        np.array(w_end, dtype=float), message)
-
-    g_old = leaving(w)
-    if not g_old > 0:
-        return result(1, a, w, "the segment starts past the exit threshold")
-    solver = solver_class(bounded, a, w, b, **settings)
-    t_old, w_old, i = a, w, 0
-    while solver.status == "running":
-        message = solver.step()
-        if solver.status == "failed":
-            return result(-1, solver.t, solver.y, message or "the solver failed")
-        t_new, w_new = solver.t, solver.y
-        if not np.all(np.isfinite(w_new)):
-            return result(-1, t_old, w_old, "the solver produced a non-finite state")
-        g_new = leaving(w_new)
-        crossed = not g_new > 0
-        sol = None
-        t_stop = t_new
-        if crossed:
-            if t_new > t_old:
-                sol = solver.dense_output()
-
-                def bracketed(s, sol=sol, t_lo=t_old, t_hi=t_new, g_lo=g_old, g_hi=g_new):
-                    return g_lo if s == t_lo else g_hi if s == t_hi else leaving(sol(s))
-
-                t_stop = brentq(bracketed, t_old, t_new, xtol=4 * np.finfo(float).eps,
-                                rtol=4 * np.finfo(float).eps)
-                w_stop = sol(t_stop)
-            else:  # t + h == t: the exit is at t, to double precision
-                w_stop = w_new
-        j = np.searchsorted(t_eval, t_stop, side="right")
-        if j > i:
-            sol = solver.dense_output() if sol is None else sol
-            ts.append(t_eval[i:j])
-            ys.append(np.asarray(sol(t_eval[i:j])).reshape(n, -1))
-            i = j
-        if crossed:
-            return result(1, t_stop, w_stop, "a corridor exit")
-        t_old, w_old, g_old = t_new, w_new.copy(), g_new
-    return result(0, t_old, w_old, "reached the end of the segment")
-
-
-def _raise_unless_exit(loop, seg, limit):
-    """A solver failure while |eps| blows up is an exit; anything else is an error."""
-    eps = loop.split(seg.w_end)[1]
-    if not np.any(np.abs(eps) > 0.5 * limit):
-        raise RuntimeError(
-            f"the integrator failed while the output was inside the corridor "
-            f"(it stopped at t={seg.t_end:.9g}): {seg.message}; "
-            "try method='Radau' or looser tolerances"
-        )
-
-
-# -- general path -----------------------------------------------------------------
-def _general_y0(clsys, X0, signal, T):
-    out = clsys.output(T[0], X0, signal(T[0]))
-    return np.asarray(out)[: clsys.spec.transform.v]
-
-
-def _with_source(clsys, signal, hold):
-    """`clsys` fed by a source block evaluating `signal` exactly.
-
-    ``ct.input_output_response`` interpolates sampled inputs linearly, which
-    smears the smooth part of a disturbance (``sin(3t)`` of (2_10) sampled
-    every 0.01 s is off by 1e-4).  The source is clamped to ``hold["end"]``
-    (just before the segment's end), so a held value never leaks across
-    its jump.
-    """
-    if not signal.size:
-        return clsys
-    source = ct.nlsys(
-        None, lambda t, x, u, params: signal(min(t, hold["end"])), inputs=0,
-        outputs=list(clsys.input_labels), name="disturbance",
-    )
-    return ct.interconnect([clsys, source], inplist=[], outlist=clsys.output_labels,
-                           outputs=clsys.output_labels)
-
-
-def _run_general(clsys, spec, T, X0, signal, options, exit_margin):
-    edges = _segments(T, signal)
-    times, outs, states = [], [], []
-    X = X0
-    solver = {key: options[key] for key in ("rtol", "atol", "max_step")}
-    hold = {"end": edges[-1]}
-    system = _with_source(clsys, signal, hold)
-    for a, b in zip(edges[:-1], edges[1:]):
-        last = b == edges[-1]
-        hold["end"] = b if last else np.nextafter(b, -np.inf)
-        keep = T[(T >= a) & ((T <= b) if last else (T < b))]
-        grid = np.union1d(np.union1d(keep, [a]), [b])
-        resp = ct.input_output_response(
-            system, grid, np.zeros((0, grid.size)), X, return_states=True,
-            solve_ivp_method=options["method"], solve_ivp_kwargs=solver,
-        )
-        mask = np.isin(grid, keep)
-        times.append(grid[mask])
-        outs.append(np.asarray(resp.outputs).reshape(clsys.noutputs, -1)[:, mask])
-        states.append(np.asarray(resp.states).reshape(clsys.nstates, -1)[:, mask])
-        X = np.asarray(resp.states).reshape(clsys.nstates, -1)[:, -1]
+            seg = integrate_segment(rhs, (a, b), w, np.union1d(keep, [b]), leaving,
+                                    method=options.method, max_steps=budget, watch=watch,
+                                    **options.solver_settings)
+        budget -= seg.steps
+        if seg.status < 0:
+            _raise_unless_exit(loop, seg, options.exit_margin)
+        if seg.status != 0:
+            check_corridor_before(phi.band, seg.t_end, seg.t[-1] if seg.t.size else a)
+        if seg.status != 0:  # an exit (1), or a failure while eps blew up (-1)
+            exit_time = seg.t_end
+            inside = seg.t < exit_time
+            times += [seg.t[inside], [exit_time]]
+            states += [seg.y[:, inside], seg.w_end[:, None]]
+            break
+        mask = np.isin(seg.t, keep)
+        times.append(seg.t[mask])
+        states.append(seg.y[:, mask])
+        w = seg.y[:, -1]
     t = np.concatenate(times)
-    out = np.concatenate(outs, axis=1)
-    v = spec.transform.v
-    m = clsys.noutputs - 2 * v
-    y, u, eps = out[:v], out[v:v + m], out[v + m:]
-    margin = spec.transform.band.margin(y, t)
-    bad = ~(margin > exit_margin * spec.transform.band.width(t))
-    exit_time = exit_channel = None
-    if bad.any():
-        j = int(np.argmax(bad.any(axis=0)))
-        exit_time, exit_channel = float(t[j]), int(np.argmax(bad[:, j]))
-        cut = slice(0, j + 1)
-        t, y, u, eps, margin = t[cut], y[:, cut], u[:, cut], eps[:, cut], margin[:, cut]
-        states = [np.concatenate(states, axis=1)[:, cut]]
-    return _response(clsys, spec, t, np.concatenate(states, axis=1), y, u, eps, signal,
-                     margin, exit_time, exit_channel)
+    W = np.concatenate(states, axis=1)
+    x, y, u, eps, xi = loop.signals(t, W, signal)
+    margin = phi.margin(eps, t)
+    channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
+    return _response(clsys, loop, t, np.vstack([x, xi]), y, u, eps, signal, margin,
+                     loop.drift(t, W), exit_time, channel)
 
 
-# -- result -----------------------------------------------------------------------
-def _response(clsys, spec, t, states, y, u, eps, signal, margin, exit_time, exit_channel):
-    band = spec.transform.band
-    exit_value = None if exit_time is None else float(y[exit_channel, -1])
+class _Watch:
+    """Sees every accepted step: warns when a smooth disturbance jumps between two steps.
+
+    The disturbance is not evaluated again: the right-hand side records the
+    last value it computed (:meth:`recording`), which for scipy's solvers is
+    at the end of the accepted step (the last stage of RK45 and Radau, the
+    corrector of LSODA and BDF); a step that ends elsewhere is not checked.
+    """
+
+    def __init__(self, signal, jump_warning):
+        self.active = bool(signal.size) and jump_warning < np.inf
+        self.jump_warning = jump_warning
+        self.scale = 0.0
+        self.memo = [None, None]
+        self.previous = None  # (t, f) at the end of the last checked step
+
+    def recording(self, disturbance):
+        """`disturbance` (a segment's evaluator) recording its last ``(t, f(t))``."""
+        if not self.active:
+            return disturbance
+        memo = self.memo
+        self.previous = None
+
+        def at(t):
+            value = disturbance(t)
+            memo[0], memo[1] = t, value
+            return value
+
+        return at
+
+    def __call__(self, t_old, w_old, t_new, w_new):
+        if not self.active or self.memo[0] != t_new:
+            return
+        f_new = np.array(self.memo[1], dtype=float)
+        previous, self.previous = self.previous, (t_new, f_new)
+        if previous is None or previous[0] != t_old:
+            return
+        f_old = previous[1]
+        self.scale = max(self.scale, float(np.max(np.abs(f_old))), float(np.max(np.abs(f_new))))
+        change = float(np.max(np.abs(f_new - f_old)))
+        if change > self.jump_warning * (1.0 + self.scale):
+            self.active = False
+            warnings.warn(
+                f"the disturbance changed by {change:.3g} between two solver steps "
+                f"(t={t_old:.9g} to {t_new:.9g}) with no declared breakpoint there; if it "
+                "jumps, declare its breakpoints (cb.FunctionSignal(func, breakpoints=[...])) "
+                "so the integrator restarts there, or pass max_step",
+                DisturbanceJumpWarning, stacklevel=5,
+            )
+
+
+def _raise_unless_exit(loop, seg, exit_margin):
+    """A solver failure next to a bound is an exit; anything else is an error.
+
+    Next to a bound means within ``sqrt(exit_margin)`` of the width (1e-7
+    by default): there ``(dPhi/deps)^-1`` exceeds ``1e7 / width`` and the
+    solvers' steps fall to the spacing of the floats while the output is
+    leaving.  The rule is in terms of the distance, so it is the same for
+    every sigmoid.
+    """
+    phi = loop.phi
+    eps = seg.w_end[loop.eps]
+    relative = phi.margin(eps, seg.t_end) / phi.band.width(seg.t_end)
+    if not np.any(relative < np.sqrt(exit_margin)):
+        raise RuntimeError(
+            f"the integrator stopped at t={seg.t_end:.9g} while the output was inside the "
+            f"corridor (at {float(np.min(relative)):.3g} of its width from a bound): "
+            f"{seg.message}; try method='Radau' or looser tolerances"
+        )
+
+
+# -- result -----------------------------------------------------------------------------------
+def _response(clsys, loop, t, states, y, u, eps, signal, margin, drift, exit_time, channel):
+    band = loop.phi.band
+    exit_value = None if exit_time is None else float(y[channel, -1])
     return CorridorResponse(
-        t, np.vstack([y, u, eps]), states, signal.sample(t) if signal.size else np.zeros((0, t.size)),
+        t, np.vstack([y, u, eps]), states,
+        signal.sample(t) if signal.size else np.zeros((0, t.size)),
         output_labels=clsys.output_labels, state_labels=clsys.state_labels,
         input_labels=clsys.input_labels, sysname=clsys.name, issiso=False,
-        lower=band.lower(t), upper=band.upper(t), margin=margin,
-        t_exit=exit_time, exit_channel=exit_channel, exit_value=exit_value,
+        lower=band.lower(t), upper=band.upper(t), margin=margin, drift=drift,
+        path="matrix" if loop.linear and getattr(loop, "law", None) is not None else "functions",
+        t_exit=exit_time, exit_channel=channel, exit_value=exit_value,
     )

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..blocks.transform_block import saturation_limit
 from ..simulation.batch_rk import solve_batch
-from ..simulation.fused import FusedLoop
+from ..engine.loop import FusedLoop
 from ..corridors.bounds import Bound
 from ..corridors.corridor import Corridor
 from ..transforms.base import Transform
@@ -284,7 +284,7 @@ class BatchLoop:
         self.n, self.v, self.nz, self.size = first.n, first.v, first.nz, first.size
         self.l = first.model.l
         self.signal = signal
-        maps = [loop._linear_map() for loop in self.loops]
+        maps = [loop.linear_map() for loop in self.loops]
         has_g = first.model.G is not None
         matrices = {
             "H": [self._full_map(loop, H) for loop, (H, _) in zip(self.loops, maps)],

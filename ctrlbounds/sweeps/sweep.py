@@ -46,7 +46,7 @@ import numpy as np
 
 from .._validation import as_positive, as_time_grid
 from ..simulation.signals import as_signal
-from ..simulation.simulate import DEFAULTS, _check_initial, _initial_states, simulate
+from ..simulation.simulate import DEFAULTS, check_initial, initial_output, initial_states, simulate
 from .batch_loop import SOLVERS, group_key, outcome_of, run_group
 from .result import SweepResult
 from .space import as_space, sample_space
@@ -92,7 +92,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
     for i, params in enumerate(rows):
         try:
             clsys, x0, y0 = _build_case(build, params)
-            _check_initial(clsys.spec.transform, y0, T[0])
+            check_initial(clsys.spec.transform, y0, T[0])
         except _MissingParameterError:
             raise
         except Exception as exc:  # noqa: BLE001 - reported per case
@@ -127,12 +127,8 @@ def _build_case(build, params):
     if spec is None:
         raise TypeError("build(params) must return a closed loop from cb.closed_loop, "
                         f"got {type(clsys).__name__}")
-    X0 = _initial_states(clsys, x0, spec.plant.nstates)
-    if spec.model is None:
-        y0 = np.asarray(clsys.output(0.0, X0, np.zeros(clsys.ninputs)))[:spec.transform.v]
-    else:
-        y0 = spec.model.L @ X0[:spec.plant.nstates]
-    return clsys, X0, y0
+    X0 = initial_states(clsys, x0)
+    return clsys, X0, initial_output(clsys, X0)
 
 
 def _run_members(members, T, f, options, progress):
@@ -281,10 +277,10 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
     T = _time_grid(T)
     options = {
         "method": method,
-        "rtol": as_positive("rtol", DEFAULTS["rtol"] if rtol is None else rtol),
-        "atol": as_positive("atol", DEFAULTS["atol"] if atol is None else atol),
+        "rtol": as_positive("rtol", DEFAULTS.rtol if rtol is None else rtol),
+        "atol": as_positive("atol", DEFAULTS.atol if atol is None else atol),
         "exit_margin": as_positive("exit_margin",
-                                   DEFAULTS["exit_margin"] if exit_margin is None else exit_margin),
+                                   DEFAULTS.exit_margin if exit_margin is None else exit_margin),
     }
     points = sample_space(space, n, sampler=sampler, seed=seed, corners=corners)
     names = tuple(space)

@@ -1,0 +1,23 @@
+"""The closed loop in eps-coordinates: any plant, any controller, one set of equations.
+
+- :mod:`.systems` -- plants and controllers read from python-control systems
+  (ctrlbounds' blocks, ``ct.nlsys``, ``ct.ss``, ``ct.tf``, interconnections);
+- :mod:`.loop` -- the equations (2_3) of the loop in eps-coordinates;
+- :mod:`.closed_loop` -- :func:`closed_loop`, which composes and checks the blocks.
+"""
+
+from .closed_loop import ClosedLoopSpec, closed_loop
+from .loop import EpsLoop, FusedLoop
+from .systems import BlockError, ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
+
+__all__ = [
+    "ClosedLoopSpec",
+    "closed_loop",
+    "EpsLoop",
+    "FusedLoop",
+    "BlockError",
+    "ControllerDynamics",
+    "PlantDynamics",
+    "controller_dynamics",
+    "plant_dynamics",
+]

@@ -1,0 +1,359 @@
+"""The closed loop in eps-coordinates, for any plant and controller.
+
+The simulator never integrates the plant state and recomputes
+``eps = Phi^-1(y, t)``: near a bound ``y`` rounds onto the bound (or past
+it) and the inverse fails.  It integrates the paper's extended system,
+with ``y`` replaced by ``Phi(eps, t)`` ((2_3) with (2_8), (5_3), (6_4)).
+
+Two formulations, chosen from the plant's output (:mod:`.systems`):
+
+*Linear output* ``y = C x`` (ctrlbounds' plants, ``ct.ss``, and user
+systems whose output is found or declared linear).  Let the rows of ``N``
+be an orthonormal basis of the null space of ``C``, so that
+``M = [N; C]`` is invertible and ``x = Wz z + Wy y``.  The state is
+``w = (z, eps, xi)`` and::
+
+    y    = Phi(eps, t)                         (2_2)
+    x    = Wz z + Wy y
+    u    = controller(t, xi, [x, y, eps])
+    x'   = F(t, x, u, f)                       the plant, e.g. (2_4), (5_1), (6_2)
+    z'   = N x'
+    eps' = (dPhi/deps)^-1 (C x' - dPhi/dt)     (2_3)
+    xi'  = controller dynamics
+
+This is an exact change of coordinates: ``y`` stays strictly inside the
+corridor by construction and an exit shows up as ``|eps|`` growing without
+bound in finite time.
+
+*Nonlinear output* ``y = h(t, x)``.  The state is ``w = (x, eps, xi)`` with
+``eps' = (dPhi/deps)^-1 (dh/dx x' + dh/dt - dPhi/dt)``, the same equation
+(2_3) for ``y = h``; ``dh/dx x' + dh/dt`` is one directional central
+difference of ``h`` along ``(1, x')``.  ``Phi(eps, t)`` and ``h(t, x)``
+agree only up to the integration and difference errors: their distance is
+the *drift* reported by the response; the corridor verdict is taken on
+``eps``.
+
+:class:`EpsLoop` is this system for any blocks (their functions called
+directly); :class:`FusedLoop` the same equations for ctrlbounds' matrix
+blocks (a :class:`~ctrlbounds.blocks.models.PlantModel` and a
+:class:`~ctrlbounds.blocks.laws.LinearLaw`), precomputed into one matrix
+product; tests check that the two agree.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import scipy.linalg
+
+from .systems import BlockError
+
+__all__ = ["EpsLoop", "FusedLoop", "output_coordinates"]
+
+_TINY = np.finfo(float).tiny
+
+#: Relative step of the directional difference of a nonlinear output (about eps^(1/3)).
+_H_STEP = 6e-6
+
+
+@functools.lru_cache(maxsize=128)
+def _cached_coordinates(shape, data):
+    C = np.frombuffer(data, dtype=float).reshape(shape)
+    v, n = shape
+    N = scipy.linalg.null_space(C).T.reshape(n - v, n)
+    W = np.linalg.inv(np.vstack([N, C]))
+    arrays = N, W[:, : n - v], W[:, n - v:]
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+def output_coordinates(C):
+    """``(N, Wz, Wy)`` of an output matrix ``C``: ``[Wz, Wy] = [N; C]^-1``.
+
+    ``N`` is an orthonormal basis of the null space of ``C`` (rows).  Cached:
+    the cases of a sweep share ``C``.
+    """
+    C = np.ascontiguousarray(C, dtype=float)
+    return _cached_coordinates(C.shape, C.tobytes())
+
+
+class _Layout:
+    """Where ``(plant part, eps, xi)`` sit in the state ``w``."""
+
+    def __init__(self, p, v, q):
+        self.p, self.v, self.q = p, v, q
+        self.eps = slice(p, p + v)
+        self.xi = slice(p + v, p + v + q)
+        self.size = p + v + q
+
+    def split(self, w):
+        """``(plant part, eps, xi)`` views of a state or an ``(size, M)`` trajectory."""
+        return w[: self.p], w[self.eps], w[self.xi]
+
+
+class EpsLoop(_Layout):
+    """The closed loop of (2_3) for a :class:`~ctrlbounds.engine.systems.PlantDynamics`.
+
+    Parameters
+    ----------
+    plant : PlantDynamics
+    phi : Transform
+    controller : ControllerDynamics
+    """
+
+    def __init__(self, plant, phi, controller):
+        self.plant, self.phi, self.controller = plant, phi, controller
+        self.n, self.v, self.q = plant.n, plant.v, controller.q
+        self.linear = plant.linear_output
+        if self.linear:
+            self.N, self.Wz, self.Wy = output_coordinates(plant.C)
+        super().__init__(self.n - self.v if self.linear else self.n, self.v, self.q)
+        self._inputs = self._input_assembler()
+
+    @functools.cached_property
+    def evaluate(self):
+        """The transform compiled for one ``(v,)`` eps and one float t (``phi.compile()``)."""
+        return self.phi.compile()
+
+    # -- coordinates --------------------------------------------------------
+    def initial_state(self, x0, xi0, t0):
+        """``w0`` for plant state `x0` (inside the corridor: checked by the caller)."""
+        y0 = self.plant.output(t0, x0)
+        eps0 = self.phi.inverse(y0, t0)
+        part = self.N @ x0 if self.linear else x0
+        return np.concatenate([part, eps0, xi0])
+
+    def plant_state(self, w, y):
+        """``x`` from a state (or trajectory) `w` whose output is `y`."""
+        return self.Wz @ w[: self.p] + self.Wy @ y if self.linear else w[: self.p]
+
+    def _input_assembler(self):
+        """``inputs(eps, y, t, x, f)``: the controller's input vector."""
+        sources = self.controller.sources
+        v = self.v
+        if all(kind == "eps" for kind, _ in sources) and [i for _, i in sources] == list(range(v)):
+            return lambda eps, y, t, x, f: eps
+        offsets = {"eps": 0, "y": v, "plant": 2 * v}
+        index = np.array([offsets[kind] + i for kind, i in sources], dtype=int)
+        outputs = self.plant.outputs
+        if self.controller.reads_plant_outputs:
+            concatenate = np.concatenate
+
+            def inputs(eps, y, t, x, f):
+                return concatenate((eps, y, outputs(t, x, f)))[index]
+        else:
+            def inputs(eps, y, t, x, f):
+                return np.concatenate((eps, y))[index]
+        return inputs
+
+    def signals(self, t, w, disturbance):
+        """``(x, y, u, eps, xi)`` along a trajectory ``w`` (size, M) at times `t`.
+
+        `disturbance` is the signal (``(l, M)`` from ``sample``).
+        """
+        _, eps, xi = self.split(w)
+        y = self.phi.phi(eps, t)
+        x = self.plant_state(w, y)
+        f = disturbance.sample(t) if self.plant.l else np.zeros((0, t.size))
+        u = np.empty((self.plant.m, t.size))
+        for j in range(t.size):
+            tj = float(t[j])
+            inputs = self._inputs(eps[:, j], y[:, j], tj, x[:, j], f[:, j])
+            u[:, j] = self.controller.output(tj, xi[:, j], inputs)
+        return x, y, u, eps, xi
+
+    def drift(self, t, w):
+        """``|h(t, x) - Phi(eps, t)|`` along a trajectory (zeros for a linear output)."""
+        if self.linear:
+            return np.zeros((self.v, np.size(t)))
+        _, eps, _ = self.split(w)
+        y = self.phi.phi(eps, t)
+        h = np.column_stack([self.plant.output(float(tj), w[: self.p, j])
+                             for j, tj in enumerate(t)]) if np.size(t) else y
+        return np.abs(h - y)
+
+    # -- dynamics -----------------------------------------------------------
+    def make_rhs(self, disturbance):
+        """Return ``rhs(t, w)`` for scipy's solvers.
+
+        `disturbance` is a callable ``f(t) -> (l,)`` (a signal's ``on_segment``).
+        """
+        p, v, q, size = self.p, self.v, self.q, self.size
+        e0, e1 = p, p + v
+        evaluate = self.evaluate
+        inputs = self._inputs
+        plant_rhs = self.plant.rhs
+        ctrl_out, ctrl_dyn = self.controller.output, self.controller.dynamics
+        has_f = self.plant.l > 0
+        no_f = np.zeros(0)
+        empty = np.empty
+        maximum = np.maximum
+        output_rate = self._output_rate()
+        check = self._diagnose
+
+        def rhs(t, w):
+            eps = w[e0:e1]
+            y, d_eps, d_t = evaluate(eps, t)
+            x = plant_state(w, y)
+            f = disturbance(t) if has_f else no_f
+            xi = w[e1:]
+            c_in = inputs(eps, y, t, x, f)
+            u = ctrl_out(t, xi, c_in)
+            dx = plant_rhs(t, x, u, f)
+            out = empty(size)
+            part, rate = output_rate(t, x, dx)
+            out[:p] = part
+            # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
+            eps_dot = (rate - d_t) / maximum(d_eps, _TINY)
+            out[e0:e1] = eps_dot
+            if q:
+                out[e1:] = ctrl_dyn(t, xi, c_in)
+            if not _finite_sum(eps_dot, out[e1:]):
+                check(t, w, x, u, dx, out[e1:], d_eps)
+            return out
+
+        plant_state = self.plant_state
+        return rhs
+
+    def _output_rate(self):
+        """``(part', dy/dt)`` from ``x'``: ``(N x', C x')``, or ``(x', directional dh)``."""
+        if self.linear:
+            N, C = self.N, self.plant.C
+
+            def linear(t, x, dx):
+                return N @ dx, C @ dx
+
+            return linear
+        output = self.plant.output
+
+        def nonlinear(t, x, dx):
+            scale = max(1.0, float(np.max(np.abs(x)))) if x.size else 1.0
+            speed = max(1.0, float(np.max(np.abs(dx))) / scale) if x.size else 1.0
+            h = _H_STEP * scale / speed
+            h = min(h, _H_STEP * max(1.0, abs(t)))
+            rate = (output(t + h, x + h * dx) - output(t - h, x - h * dx)) / (2.0 * h)
+            return dx, rate
+
+        return nonlinear
+
+    def _diagnose(self, t, w, x, u, dx, xi_dot, d_eps):
+        """Raise a :class:`BlockError` when a block, not the exit, made ``w'`` non-finite."""
+        name_p, name_c = self.plant.system.name, self.controller.system.name
+        for what, value, role, name in (("output u", u, "controller", name_c),
+                                        ("update function", dx, "plant", name_p),
+                                        ("update function", xi_dot, "controller", name_c)):
+            if not np.all(np.isfinite(value)):
+                state = w[self.xi] if role == "controller" else x
+                raise BlockError(
+                    f"the {what} of the {role} {name!r} returned a non-finite value "
+                    f"[{', '.join(f'{float(a):.6g}' for a in np.ravel(value))}] at t={t:.9g}, "
+                    f"state [{', '.join(f'{float(a):.6g}' for a in np.ravel(state))}]"
+                )
+
+
+def _finite_sum(*arrays):
+    """True when the entries of `arrays` are all finite (one float sum each; cheap for small ones)."""
+    for a in arrays:
+        total = 0.0
+        for value in a.tolist():
+            total += value
+        if total - total != 0.0:
+            return False
+    return True
+
+
+class FusedLoop(_Layout):
+    """The closed loop of (2_3) for ctrlbounds' matrix blocks, as one matrix product.
+
+    For a plant ``x' = A x + G phi(x, t) + B u + D f, y = L x`` and a law
+    ``u = Cc xi + Dx x + Dy y + De eps``, ``xi' = Ac xi + Bc eps``, everything
+    in ``M x'`` but the nonlinearity is linear in ``(z, eps, xi, y, f)``.
+
+    Parameters
+    ----------
+    spec : ClosedLoopSpec
+        ``spec.fusable`` must be True.
+    """
+
+    linear = True
+
+    def __init__(self, spec):
+        self.model, self.phi, self.law = spec.model, spec.transform, spec.law
+        model = self.model
+        self.n, self.v, self.q = model.n, model.v, self.law.order
+        self.N, self.Wz, self.Wy = output_coordinates(model.L)
+        self.nz = self.n - self.v
+        super().__init__(self.nz, self.v, self.q)
+
+    @functools.cached_property
+    def evaluate(self):
+        """The transform compiled for one ``(v,)`` eps and one float t (``phi.compile()``)."""
+        return self.phi.compile()
+
+    def initial_state(self, x0, xi0, t0):
+        """``w0 = (N x0, Phi^-1(L x0, t0), xi0)``; `x0` must be inside (checked by the caller)."""
+        eps0 = self.phi.inverse(self.model.L @ x0, t0)
+        return np.concatenate([self.N @ x0, eps0, xi0])
+
+    def plant_state(self, w, y):
+        """``x = Wz z + Wy y``."""
+        return self.Wz @ w[: self.p] + self.Wy @ y
+
+    def signals(self, t, w, disturbance=None):
+        """``(x, y, u, eps, xi)`` along a trajectory ``w`` of shape ``(size, M)``."""
+        _, eps, xi = self.split(w)
+        y = self.phi.phi(eps, t)
+        x = self.plant_state(w, y)
+        u = self.law.control(x, y, eps, xi)
+        return x, y, u, eps, xi
+
+    def drift(self, t, w):
+        """Zeros: the output is linear, the coordinates exact."""
+        return np.zeros((self.v, np.size(t)))
+
+    def linear_map(self):
+        """``H`` with ``M x' = H [w; y; f] + M G phi(x, t)`` and ``M = [N; L]``.
+
+        ``x = Wz z + Wy y`` and ``u = (Dx Wz) z + De eps + Cc xi + (Dx Wy + Dy) y``.
+        """
+        model, law = self.model, self.law
+        n, m = self.n, model.m
+        zeros = np.zeros
+        Dx = law.Dx if law.Dx is not None else zeros((m, n))
+        Dy = law.Dy if law.Dy is not None else zeros((m, self.v))
+        Cc = law.Cc if law.Cc is not None else zeros((m, 0))
+        Kz, Ky = Dx @ self.Wz, Dx @ self.Wy + Dy
+        A, B = model.A, model.B
+        M = np.vstack([self.N, model.L])
+        columns = [A @ self.Wz + B @ Kz, B @ law.De, B @ Cc, A @ self.Wy + B @ Ky, model.D]
+        return M @ np.hstack(columns), (None if model.G is None else M @ model.G)
+
+    def make_rhs(self, disturbance):
+        """Return ``rhs(t, w)``: one evaluation of ``Phi``, of ``f`` and one matrix product."""
+        H, MG = self.linear_map()
+        nonlinearity, Wz, Wy = self.model.nonlinearity, self.Wz, self.Wy
+        nz, v, size = self.nz, self.v, self.size
+        evaluate = self.evaluate
+        Ac, Bc = self.law.Ac, self.law.Bc
+        no_f = np.zeros(0)
+        has_f = self.model.l > 0
+        concatenate, empty, maximum = np.concatenate, np.empty, np.maximum
+
+        def rhs(t, w):
+            eps = w[nz:nz + v]
+            y, d_eps, d_t = evaluate(eps, t)
+            Mdx = H @ concatenate((w, y, disturbance(t) if has_f else no_f))
+            if MG is not None:
+                x = Wz @ w[:nz] + Wy @ y
+                Mdx += MG @ np.asarray(nonlinearity(x, t), dtype=float)
+            out = empty(size)
+            out[:nz] = Mdx[:nz]
+            # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
+            out[nz:nz + v] = (Mdx[nz:] - d_t) / maximum(d_eps, _TINY)
+            if Ac is not None:
+                out[nz + v:] = Ac @ w[nz + v:] + Bc @ eps
+            return out
+
+        return rhs

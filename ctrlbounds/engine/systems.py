@@ -1,0 +1,512 @@
+"""What the engine needs of a plant or a controller, read from python-control systems.
+
+:func:`closed_loop <ctrlbounds.closed_loop>` accepts ctrlbounds' own blocks
+and any python-control system the user made (``ct.nlsys``, ``ct.ss``,
+``ct.tf``, ``ct.interconnect``).  This module reads such a system once, at
+construction, into what the eps-coordinate engine (:mod:`.loop`) calls:
+
+- :class:`PlantDynamics`: ``x' = F(t, x, u, f)``, ``y = h(t, x)`` and the
+  plant's other outputs, with the output classified as *linear*
+  (``y = C x``: found from the matrices, by probing the output function, or
+  declared by the user) or *nonlinear*; a plant whose output ``y`` depends
+  on ``u`` directly (relative degree 0) is refused here;
+- :class:`ControllerDynamics`: ``xi' = Fc(t, xi, v)``, ``u = Hc(t, xi, v)``
+  with ``v`` the controller's inputs (plant outputs by label, ``eps[k]``).
+
+Linear systems (``ct.ss``, ``ct.tf``, and user systems whose matrices are
+recovered exactly) become a :class:`~ctrlbounds.blocks.models.PlantModel` or
+a :class:`~ctrlbounds.blocks.laws.LinearLaw`, the data of the matrix fast
+path (:class:`~ctrlbounds.engine.loop.FusedLoop`) and of the batched sweeps.
+Everything else is called directly (its ``updfcn``/``outfcn`` with its
+``params``), never through ``ct.input_output_response``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Optional
+
+import control as ct
+import numpy as np
+
+from ..blocks.laws import LinearLaw
+from ..blocks.models import PlantModel
+
+__all__ = [
+    "BlockError",
+    "PlantDynamics",
+    "ControllerDynamics",
+    "plant_dynamics",
+    "controller_dynamics",
+    "labels_of",
+]
+
+#: Times, states and inputs at which user functions are probed (fixed seed: reproducible).
+_PROBE_SEED = 20261215
+
+#: Relative agreement at which a probed output counts as linear in the state.
+_LINEAR_RTOL = 1e-12
+
+
+class BlockError(ValueError):
+    """A user block's function raised, or returned a wrong or non-finite value.
+
+    The message names the block, the function, the time and the state.
+    """
+
+
+def labels_of(prefix, labels):
+    """Positions of the labels ``prefix[0]``, ``prefix[1]``, ... in `labels`, in index order."""
+    found = {}
+    for position, label in enumerate(labels):
+        if label.startswith(prefix + "[") and label.endswith("]"):
+            index = label[len(prefix) + 1:-1]
+            if index.isdigit():
+                found[int(index)] = position
+    if sorted(found) != list(range(len(found))):
+        missing = sorted(set(range(max(found) + 1)) - set(found))
+        raise ValueError(
+            f"the signals {prefix}[k] must be numbered from 0 without gaps; "
+            f"{[f'{prefix}[{k}]' for k in missing]} are missing from {list(labels)}"
+        )
+    return np.array([found[k] for k in range(len(found))], dtype=int)
+
+
+def _vector(values):
+    return ", ".join(f"{float(v):.6g}" for v in np.ravel(values)[:8]) + (
+        ", ..." if np.size(values) > 8 else "")
+
+
+def _as_iosystem(system, role):
+    """A ``NonlinearIOSystem`` (``ct.tf`` becomes ``ct.ss``); clear errors otherwise."""
+    if isinstance(system, ct.TransferFunction):
+        system = ct.ss(system)
+    if not isinstance(system, ct.NonlinearIOSystem):
+        raise TypeError(
+            f"the {role} must be a python-control IO system (ct.nlsys, ct.ss, ct.tf or "
+            f"ct.interconnect), got {type(system).__name__}"
+        )
+    if not ct.isctime(system, strict=False):
+        raise ValueError(
+            f"the {role} {system.name!r} is a discrete-time system (dt={system.dt}); "
+            "ctrlbounds simulates continuous-time closed loops only"
+        )
+    return system
+
+
+def _caller(system, params, role):
+    """``(rhs(t, x, inputs), out(t, x, inputs))`` of `system` with its `params`, called directly.
+
+    A plain ``ct.nlsys`` gets its own ``updfcn``/``outfcn`` with the merged
+    parameters (no copy per call); an interconnected system its ``_rhs`` and
+    ``_out`` after one ``_update_params`` (python-control's own fast path,
+    the one ``input_output_response`` uses).
+    """
+    merged = dict(system.params)
+    merged.update(params or {})
+    if type(system) is ct.NonlinearIOSystem:
+        upd, outf = system.updfcn, system.outfcn
+
+        def rhs(t, x, inputs):
+            return upd(t, x, inputs, merged)
+
+        def out(t, x, inputs):
+            return outf(t, x, inputs, merged)
+
+        return rhs, out
+    system._update_params(merged)
+    return system._rhs, system._out
+
+
+def _guarded(func, role, name, what, size):
+    """`func(t, x, inputs)` returning a float ``(size,)`` array, or a :class:`BlockError`."""
+
+    def call(t, x, inputs):
+        try:
+            value = func(t, x, inputs)
+        except BlockError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - re-raised with the block, time and state
+            raise BlockError(
+                f"the {what} of the {role} {name!r} raised {type(exc).__name__}: {exc} "
+                f"(at t={t:.9g}, state [{_vector(x)}], inputs [{_vector(inputs)}])"
+            ) from exc
+        value = np.asarray(value)
+        if value.dtype.kind not in "fiub" or value.size != size:
+            raise BlockError(
+                f"the {what} of the {role} {name!r} must return {size} real value(s), got "
+                f"{value.size} of dtype {value.dtype} (shape {value.shape}) at t={t:.9g}, "
+                f"state [{_vector(x)}]"
+            )
+        return value.reshape(size).astype(float, copy=False)
+
+    return call
+
+
+def _nonfinite(role, name, what, t, x, value):
+    return BlockError(
+        f"the {what} of the {role} {name!r} returned a non-finite value [{_vector(value)}] "
+        f"at t={t:.9g}, state [{_vector(x)}]"
+    )
+
+
+# -- plants --------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class PlantDynamics:
+    """A plant as the engine calls it: ``x' = F(t, x, u, f)``, ``y = h(t, x)``.
+
+    Attributes
+    ----------
+    system : NonlinearIOSystem
+        The plant as given.
+    n, m, l, v : int
+        States, inputs ``u``, disturbances ``f``, outputs ``y``.
+    model : PlantModel or None
+        The plant's matrices when it is linear or one of ctrlbounds' plants
+        (then the matrix fast path applies).
+    C : (v, n) ndarray or None
+        ``y = C x`` when the output is linear in the state; None for a
+        nonlinear output ``y = h(t, x)``.
+    rhs : callable
+        ``rhs(t, x, u, f) -> (n,)``.
+    outputs : callable
+        ``outputs(t, x, f) -> (noutputs,)``: every output of the plant (``u``
+        does not enter any output the engine reads).
+    y_index : ndarray
+        Positions of ``y[k]`` among the plant's outputs.
+    output_labels : list of str
+    """
+
+    system: Any
+    n: int
+    m: int
+    l: int  # noqa: E741 - the paper's name for the disturbance size
+    v: int
+    model: Optional[PlantModel]
+    C: Optional[np.ndarray]
+    rhs: Callable
+    outputs: Callable
+    y_index: np.ndarray
+    output_labels: tuple
+
+    @property
+    def linear_output(self):
+        """True when ``y = C x`` (the exact eps-coordinates apply)."""
+        return self.C is not None
+
+    def output(self, t, x):
+        """``y = h(t, x)``, shape ``(v,)``."""
+        return self.outputs(t, x, np.zeros(self.l))[self.y_index]
+
+
+def _input_positions(system, role):
+    u_pos = labels_of("u", system.input_labels)
+    f_pos = labels_of("f", system.input_labels)
+    known = set(u_pos.tolist()) | set(f_pos.tolist())
+    others = [lab for i, lab in enumerate(system.input_labels) if i not in known]
+    if others:
+        raise ValueError(
+            f"the {role} {system.name!r} has inputs {others} that are neither controls "
+            "u[i] nor disturbances f[j]; name its inputs u[0], u[1], ... and f[0], ..."
+        )
+    return u_pos, f_pos
+
+
+def _packer(u_pos, f_pos):
+    """``pack(u, f)``: the system's input vector from ``u`` and ``f``."""
+    m, size = u_pos.size, u_pos.size + f_pos.size
+    if np.array_equal(np.concatenate([u_pos, f_pos]), np.arange(size)):
+        concatenate = np.concatenate
+        return lambda u, f: concatenate((u, f)) if f.size else u
+    def pack(u, f):
+        vec = np.empty(size)
+        vec[u_pos] = u[:m]
+        vec[f_pos] = f
+        return vec
+    return pack
+
+
+def _statespace_model(system, u_pos, f_pos, y_pos):
+    """``PlantModel`` of a ``ct.ss`` plant; refuses direct feedthrough into ``y``."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (system.A, system.B, system.C, system.D))
+    Dy = D[y_pos]
+    for kind, pos in (("u", u_pos), ("f", f_pos)):
+        if pos.size and np.any(Dy[:, pos] != 0):
+            raise ValueError(
+                f"the plant {system.name!r} has direct feedthrough from {kind} to y "
+                f"(D[y, {kind}] = {Dy[:, pos].tolist()}): its relative degree is 0, which "
+                "Theorems 2-4 exclude; the output y must depend on the state only"
+            )
+    return PlantModel(A, B[:, u_pos], C[y_pos], B[:, f_pos] if f_pos.size else None)
+
+
+def _probe_points(n, count, rng):
+    scales = np.array([1.0, 10.0, 0.1, 100.0, 3.0])[:count]
+    return [rng.normal(size=n) * s for s in scales]
+
+
+def _probe_linear_output(out, n, ninputs, y_pos, name, rng):
+    """``C`` if ``h(t, x) = C x`` on random probes, else None; refuses a ``u`` dependence."""
+    t_probe = [0.0, 0.731, 12.5]
+    zero_in = np.zeros(ninputs)
+    x_probe = _probe_points(n, 3, rng)
+
+    def y_at(t, x, inputs):
+        return out(t, x, inputs)[y_pos]
+
+    for t, x in zip(t_probe, x_probe):
+        base = y_at(t, x, zero_in)
+        for j in range(ninputs):
+            bumped = zero_in.copy()
+            bumped[j] = 1.0 + abs(float(rng.normal()))
+            moved = y_at(t, x, bumped)
+            if np.any(np.abs(moved - base) > 1e-12 * (1.0 + np.abs(base))):
+                return "feedthrough", j
+    h0 = y_at(0.0, np.zeros(n), zero_in)
+    if np.any(h0 != 0):
+        return None, None
+    C = np.column_stack([y_at(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((y_pos.size, 0))
+    for t, x in zip(t_probe, _probe_points(n, 5, rng)[1:] + x_probe[:1]):
+        y = y_at(t, x, zero_in)
+        scale = np.abs(C) @ np.abs(x) + np.abs(y)
+        if not np.all(np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)):
+            return None, None
+    return C, None
+
+
+def _declared_output(output, v, n, name):
+    if output is None or (isinstance(output, str) and output == "nonlinear"):
+        return output
+    if isinstance(output, str):
+        raise ValueError(f"output must be None, 'nonlinear' or a ({v}, {n}) matrix C, got {output!r}")
+    C = np.asarray(output, dtype=float)
+    if C.ndim == 1 and v == 1:
+        C = C.reshape(1, -1)
+    if C.shape != (v, n) or not np.all(np.isfinite(C)):
+        raise ValueError(
+            f"output of the plant {name!r} must be a finite ({v}, {n}) matrix C with y = C x, "
+            f"got shape {C.shape}"
+        )
+    return C
+
+
+def plant_dynamics(plant, *, params=None, output=None):
+    """Read a plant into a :class:`PlantDynamics`.
+
+    Parameters
+    ----------
+    plant : IO system
+        A ctrlbounds plant (with ``.model``), ``ct.ss``/``ct.tf``, or any
+        ``ct.NonlinearIOSystem`` (interconnected ones too) with inputs
+        ``u[i]`` (and ``f[j]``) and outputs ``y[k]`` (and others).
+    params : dict, optional
+        Parameters passed to the plant's functions (python-control's
+        ``params``), over the system's own.
+    output : None, "nonlinear" or (v, n) array_like, optional
+        How ``y`` depends on the state: detected when None (from the
+        matrices, or by probing the output function at random states,
+        inputs and times: linear if ``h(t, x) = C x`` to 1e-12), forced
+        nonlinear, or declared ``y = C x`` (checked on the same probes).
+
+    Raises
+    ------
+    ValueError
+        For a plant without outputs ``y[k]``, with inputs other than
+        ``u[i]``/``f[j]``, or whose ``y`` depends directly on ``u`` (relative
+        degree 0), or a declared ``C`` the output function contradicts.
+    """
+    model = getattr(plant, "model", None)
+    system = _as_iosystem(plant, "plant")
+    name = system.name
+    u_pos, f_pos = _input_positions(system, "plant")
+    y_pos = labels_of("y", system.output_labels)
+    if y_pos.size == 0:
+        raise ValueError(
+            f"the plant {name!r} has no outputs y[k] (its outputs are "
+            f"{list(system.output_labels)}); name the constrained outputs y[0], y[1], ..."
+        )
+    n, m, l, v = system.nstates, u_pos.size, f_pos.size, y_pos.size
+    if m == 0:
+        raise ValueError(f"the plant {name!r} has no control inputs u[i] "
+                         f"(its inputs are {list(system.input_labels)})")
+    declared = _declared_output(output, v, n, name)
+    if model is None and isinstance(system, ct.StateSpace):
+        model = _statespace_model(system, u_pos, f_pos, y_pos)
+    pack = _packer(u_pos, f_pos)
+    raw_rhs, raw_out = _caller(system, params, "plant")
+    ninputs = system.ninputs
+    upd = _guarded(raw_rhs, "plant", name, "update function", n)
+    outf = _guarded(raw_out, "plant", name, "output function", system.noutputs)
+    C = None
+    if isinstance(declared, np.ndarray) or declared is None:
+        C = model.L if model is not None and declared is None else None
+        if C is None:
+            found, j = _probe_linear_output(outf, n, ninputs, y_pos, name, np.random.default_rng(_PROBE_SEED))
+            if isinstance(found, str):
+                raise ValueError(
+                    f"the output y of the plant {name!r} depends directly on its input "
+                    f"{system.input_labels[j]!r} (direct feedthrough: relative degree 0, which "
+                    "Theorems 2-4 exclude); the output y must depend on the state only"
+                )
+            if isinstance(declared, np.ndarray):
+                if found is None or not np.allclose(found, declared, rtol=1e-10, atol=1e-12):
+                    raise ValueError(
+                        f"output=C was declared for the plant {name!r}, but its output "
+                        f"function is not y = C x (probed at random states)"
+                    )
+                found = declared
+            C = found
+    if C is not None and np.linalg.matrix_rank(C) < v:
+        raise ValueError(f"the output matrix C of the plant {name!r} must have full row rank {v}, "
+                         f"got rank {np.linalg.matrix_rank(C)}")
+    if model is not None and isinstance(C, np.ndarray) and not np.array_equal(C, model.L):
+        model = model.replace(L=C)
+
+    def rhs(t, x, u, f):
+        return upd(t, x, pack(u, f))
+
+    zeros_u = np.zeros(m)
+
+    def outputs(t, x, f):
+        return outf(t, x, pack(zeros_u, f))
+
+    return PlantDynamics(system=system, n=n, m=m, l=l, v=v, model=model,
+                         C=None if C is None else np.array(C, dtype=float), rhs=rhs,
+                         outputs=outputs, y_index=y_pos,
+                         output_labels=tuple(system.output_labels))
+
+
+# -- controllers ---------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ControllerDynamics:
+    """A controller as the engine calls it.
+
+    ``xi' = dynamics(t, xi, v)`` and ``u = output(t, xi, v)`` with ``v`` its
+    input vector, whose entries come from the sources ``sources`` (pairs
+    ``(kind, index)``: ``("eps", k)``, ``("y", k)`` or ``("plant", j)`` for
+    the plant's j-th output).
+
+    Attributes
+    ----------
+    system : IO system
+    q : int
+        Number of controller states.
+    law : LinearLaw or None
+        The law's matrices when the controller is linear in x, y, eps with
+        states driven by eps only (the matrix fast path).
+    u_index : ndarray
+        Positions of ``u[i]`` among the controller's outputs.
+    """
+
+    system: Any
+    q: int
+    law: Optional[LinearLaw]
+    sources: tuple
+    dynamics: Callable
+    output: Callable
+    u_index: np.ndarray
+
+    @property
+    def reads_plant_outputs(self):
+        """True when an input is a plant output other than ``y`` (it is then evaluated)."""
+        return any(kind == "plant" for kind, _ in self.sources)
+
+
+def _sources(ctrl, plant):
+    """Where each controller input comes from (raises for a signal nobody provides)."""
+    y_labels = {plant.output_labels[p]: k for k, p in enumerate(plant.y_index)}
+    plant_outputs = {lab: j for j, lab in enumerate(plant.output_labels)}
+    sources, missing = [], []
+    for label in ctrl.input_labels:
+        if label.startswith("eps[") and label[4:-1].isdigit() and int(label[4:-1]) < plant.v:
+            sources.append(("eps", int(label[4:-1])))
+        elif label in y_labels:
+            sources.append(("y", y_labels[label]))
+        elif label in plant_outputs:
+            sources.append(("plant", plant_outputs[label]))
+        else:
+            missing.append(label)
+    if missing:
+        hint = (" (the plant does not output its state: a sector_plant's x is unmeasured, "
+                "use cb.output_feedback)" if any(lab.startswith("x[") for lab in missing) else "")
+        raise ValueError(
+            f"the controller {ctrl.name!r} reads {missing}, which neither the plant nor the "
+            f"transform provides{hint}; the plant outputs {list(plant.output_labels)} and the "
+            f"transform eps[0..{plant.v - 1}]"
+        )
+    return tuple(sources)
+
+
+def _linear_law_of(ctrl, sources, plant, u_pos):
+    """A :class:`LinearLaw` for a ``ct.ss`` controller, when the fast path can express it."""
+    if not isinstance(ctrl, ct.StateSpace) or plant.model is None:
+        return None
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
+    C, D = C[u_pos], D[u_pos]
+    m, v, n = u_pos.size, plant.v, plant.n
+    De, Dy, Dx = np.zeros((m, v)), np.zeros((m, v)), np.zeros((m, n))
+    Bc = np.zeros((A.shape[0], v))
+    for col, (kind, index) in enumerate(sources):
+        if kind == "eps":
+            De[:, index] += D[:, col]
+            Bc[:, index] += B[:, col]
+            continue
+        if np.any(B[:, col] != 0):
+            return None  # states driven by y or x: the generic path
+        if kind == "y":
+            Dy[:, index] += D[:, col]
+        else:
+            row = _linear_output_row(plant, index)
+            if row is None:
+                return None
+            Dx += np.outer(D[:, col], row)
+    q = A.shape[0]
+    return LinearLaw(De=De, Dx=Dx if np.any(Dx) else None, Dy=Dy if np.any(Dy) else None,
+                     Ac=A if q else None, Bc=Bc if q else None, Cc=C if q else None)
+
+
+def _linear_output_row(plant, j):
+    """Row ``c`` with plant output ``j`` equal to ``c x``, for ctrlbounds' linear plants, else None."""
+    label = plant.output_labels[j]
+    if plant.model is not None and label.startswith("x[") and getattr(plant.system, "model", None) is not None:
+        i = int(label[2:-1])
+        row = np.zeros(plant.n)
+        row[i] = 1.0
+        return row
+    if isinstance(plant.system, ct.StateSpace) and not np.any(np.asarray(plant.system.D)[j]):
+        return np.asarray(plant.system.C, dtype=float)[j]
+    return None
+
+
+def controller_dynamics(ctrl, plant, *, params=None):
+    """Read a controller into a :class:`ControllerDynamics` for `plant` (a :class:`PlantDynamics`).
+
+    Raises
+    ------
+    ValueError
+        If the controller reads a signal that neither the plant nor the
+        transform provides, or does not output every ``u[i]`` the plant needs.
+    """
+    law = getattr(ctrl, "law", None)
+    system = _as_iosystem(ctrl, "controller")
+    name = system.name
+    sources = _sources(system, plant)
+    u_pos = labels_of("u", system.output_labels)
+    if u_pos.size != plant.m:
+        raise ValueError(
+            f"the plant's inputs {[f'u[{i}]' for i in range(plant.m)]} must be outputs of the "
+            f"controller {name!r} (it outputs {list(system.output_labels)})"
+        )
+    if law is None:
+        law = _linear_law_of(system, sources, plant, u_pos)
+    q = system.nstates
+    raw_rhs, raw_out = _caller(system, params, "controller")
+    upd = _guarded(raw_rhs, "controller", name, "update function", q)
+    outf = _guarded(raw_out, "controller", name, "output function", system.noutputs)
+    if np.array_equal(u_pos, np.arange(u_pos.size)) and u_pos.size == system.noutputs:
+        output = outf
+    else:
+        def output(t, xi, inputs):
+            return outf(t, xi, inputs)[u_pos]
+    return ControllerDynamics(system=system, q=q, law=law, sources=sources,
+                              dynamics=upd, output=output, u_index=u_pos)
