@@ -153,10 +153,10 @@ def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
     plant_dyn = plant_dynamics(plant, output=output)
     if plant_dyn.v != phi.v:
         raise ValueError(f"the plant has {plant_dyn.v} outputs y but the corridor has {phi.v} channels")
-    ctrl_dyn = controller_dynamics(ctrl, plant_dyn)
-    model, law = plant_dyn.model, ctrl_dyn.law
+    model, law = plant_dyn.model, getattr(ctrl, "law", None)
     if model is not None and law is not None:
         law.check_sizes(model.n, model.m, model.v)
+    ctrl_dyn = controller_dynamics(ctrl, plant_dyn)
     plant_sys, ctrl_sys = plant_dyn.system, ctrl_dyn.system
     names = [plant_sys.name, ctrl_sys.name, "transform"]
     if len(set(names)) < 3:

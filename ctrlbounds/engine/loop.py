@@ -109,8 +109,11 @@ class EpsLoop(_Layout):
         self.linear = plant.linear_output
         if self.linear:
             self.N, self.Wz, self.Wy = output_coordinates(plant.C)
+            self._M = np.vstack([self.N, plant.C])
+            self._W = np.hstack([self.Wz, self.Wy])
         super().__init__(self.n - self.v if self.linear else self.n, self.v, self.q)
         self._inputs = self._input_assembler()
+        self._law = self._direct_law()
 
     @functools.cached_property
     def evaluate(self):
@@ -129,24 +132,57 @@ class EpsLoop(_Layout):
         """``x`` from a state (or trajectory) `w` whose output is `y`."""
         return self.Wz @ w[: self.p] + self.Wy @ y if self.linear else w[: self.p]
 
+    def _direct_law(self):
+        """The controller's :class:`LinearLaw`, when it can replace the block's own function.
+
+        A ctrlbounds controller carries the law its output function
+        evaluates; it is called directly when every input the law reads is
+        available as such: ``x[i]`` read from plant outputs that are exactly
+        the state ``x_i`` (probed), ``y[k]``, ``eps[k]``.
+        """
+        law = self.controller.law
+        if law is None:
+            return None
+        rows = self.plant.output_matrix
+        for kind, j in self.controller.sources:
+            if kind == "plant":
+                label = self.plant.output_labels[j]
+                if not (label.startswith("x[") and label[2:-1].isdigit()):
+                    return None
+                unit = np.zeros(self.n)
+                unit[int(label[2:-1])] = 1.0
+                if not np.array_equal(rows[j], unit):
+                    return None
+        return law
+
     def _input_assembler(self):
-        """``inputs(eps, y, t, x, f)``: the controller's input vector."""
+        """``inputs(eps, y, t, x, f)``: the controller's input vector.
+
+        Plant outputs that are linear in the state (``x[i]`` outputs, ``C x``
+        measurements) are one matrix product; the plant's output function is
+        called only when the controller reads a nonlinear one.
+        """
         sources = self.controller.sources
         v = self.v
-        if all(kind == "eps" for kind, _ in sources) and [i for _, i in sources] == list(range(v)):
+        if [kind for kind, _ in sources] == ["eps"] * v and [i for _, i in sources] == list(range(v)):
             return lambda eps, y, t, x, f: eps
-        offsets = {"eps": 0, "y": v, "plant": 2 * v}
-        index = np.array([offsets[kind] + i for kind, i in sources], dtype=int)
-        outputs = self.plant.outputs
-        if self.controller.reads_plant_outputs:
-            concatenate = np.concatenate
-
-            def inputs(eps, y, t, x, f):
-                return concatenate((eps, y, outputs(t, x, f)))[index]
+        read = sorted({j for kind, j in sources if kind == "plant"})
+        rows = self.plant.output_matrix[read] if read else np.zeros((0, self.n))
+        position = {}
+        if not np.any(np.isnan(rows)):
+            position = {j: 2 * v + r for r, j in enumerate(read)}
         else:
-            def inputs(eps, y, t, x, f):
-                return np.concatenate((eps, y))[index]
-        return inputs
+            position = {j: 2 * v + j for j in read}
+        offsets = {"eps": lambda i: i, "y": lambda i: v + i, "plant": position.__getitem__}
+        index = np.array([offsets[kind](i) for kind, i in sources], dtype=int)
+        concatenate = np.concatenate
+        if not read:
+            return lambda eps, y, t, x, f: concatenate((eps, y))[index]
+        if not np.any(np.isnan(rows)):
+            rows = np.ascontiguousarray(rows)
+            return lambda eps, y, t, x, f: concatenate((eps, y, rows @ x))[index]
+        outputs = self.plant.outputs
+        return lambda eps, y, t, x, f: concatenate((eps, y, outputs(t, x, f)))[index]
 
     def signals(self, t, w, disturbance):
         """``(x, y, u, eps, xi)`` along a trajectory ``w`` (size, M) at times `t`.
@@ -156,6 +192,8 @@ class EpsLoop(_Layout):
         _, eps, xi = self.split(w)
         y = self.phi.phi(eps, t)
         x = self.plant_state(w, y)
+        if self._law is not None:
+            return x, y, self._law.control(x, y, eps, xi), eps, xi
         f = disturbance.sample(t) if self.plant.l else np.zeros((0, t.size))
         u = np.empty((self.plant.m, t.size))
         for j in range(t.size):
@@ -183,49 +221,71 @@ class EpsLoop(_Layout):
         p, v, q, size = self.p, self.v, self.q, self.size
         e0, e1 = p, p + v
         evaluate = self.evaluate
-        inputs = self._inputs
         plant_rhs = self.plant.rhs
-        ctrl_out, ctrl_dyn = self.controller.output, self.controller.dynamics
+        control = self._control_function()
         has_f = self.plant.l > 0
         no_f = np.zeros(0)
-        empty = np.empty
-        maximum = np.maximum
-        output_rate = self._output_rate()
+        empty, maximum, concatenate = np.empty, np.maximum, np.concatenate
         check = self._diagnose
+        linear = self.linear
+        if linear:
+            M, W = self._M, self._W
+        else:
+            output_rate = self._output_rate()
 
         def rhs(t, w):
             eps = w[e0:e1]
             y, d_eps, d_t = evaluate(eps, t)
-            x = plant_state(w, y)
+            x = W @ concatenate((w[:p], y)) if linear else w[:p]
             f = disturbance(t) if has_f else no_f
             xi = w[e1:]
-            c_in = inputs(eps, y, t, x, f)
-            u = ctrl_out(t, xi, c_in)
+            u, xi_dot = control(t, x, y, eps, xi, f)
             dx = plant_rhs(t, x, u, f)
             out = empty(size)
-            part, rate = output_rate(t, x, dx)
-            out[:p] = part
+            if linear:
+                Mdx = M @ dx
+                out[:p] = Mdx[:p]
+                rate = Mdx[p:]
+            else:
+                out[:p] = dx
+                rate = output_rate(t, x, dx)
             # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
             eps_dot = (rate - d_t) / maximum(d_eps, _TINY)
             out[e0:e1] = eps_dot
             if q:
-                out[e1:] = ctrl_dyn(t, xi, c_in)
-            if not _finite_sum(eps_dot, out[e1:]):
-                check(t, w, x, u, dx, out[e1:], d_eps)
+                out[e1:] = xi_dot
+            if not _finite_sum(eps_dot, xi_dot):
+                check(t, w, x, u, dx, xi_dot, d_eps)
             return out
 
-        plant_state = self.plant_state
         return rhs
 
+    def _control_function(self):
+        """``control(t, x, y, eps, xi, f) -> (u, xi')``: the law's matrices or the block's functions."""
+        law = self._law
+        if law is not None:
+            Ac = law.Ac
+            no_state = np.zeros(0)
+            law_control, law_dynamics = law.control, law.state_derivative
+
+            def by_law(t, x, y, eps, xi, f):
+                return law_control(x, y, eps, xi), (law_dynamics(xi, eps) if Ac is not None
+                                                     else no_state)
+
+            return by_law
+        inputs = self._inputs
+        output, dynamics = self.controller.output, self.controller.dynamics
+        q = self.q
+        no_state = np.zeros(0)
+
+        def by_functions(t, x, y, eps, xi, f):
+            c_in = inputs(eps, y, t, x, f)
+            return output(t, xi, c_in), (dynamics(t, xi, c_in) if q else no_state)
+
+        return by_functions
+
     def _output_rate(self):
-        """``(part', dy/dt)`` from ``x'``: ``(N x', C x')``, or ``(x', directional dh)``."""
-        if self.linear:
-            N, C = self.N, self.plant.C
-
-            def linear(t, x, dx):
-                return N @ dx, C @ dx
-
-            return linear
+        """``dh/dx x' + dh/dt`` of a nonlinear output: one directional central difference."""
         output = self.plant.output
 
         def nonlinear(t, x, dx):
@@ -233,8 +293,7 @@ class EpsLoop(_Layout):
             speed = max(1.0, float(np.max(np.abs(dx))) / scale) if x.size else 1.0
             h = _H_STEP * scale / speed
             h = min(h, _H_STEP * max(1.0, abs(t)))
-            rate = (output(t + h, x + h * dx) - output(t - h, x - h * dx)) / (2.0 * h)
-            return dx, rate
+            return (output(t + h, x + h * dx) - output(t - h, x - h * dx)) / (2.0 * h)
 
         return nonlinear
 

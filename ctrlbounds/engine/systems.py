@@ -121,6 +121,8 @@ def _caller(system, params, role):
 def _guarded(func, role, name, what, size):
     """`func(t, x, inputs)` returning a float ``(size,)`` array, or a :class:`BlockError`."""
 
+    ndarray, float64, shape = np.ndarray, np.dtype(float), (size,)
+
     def call(t, x, inputs):
         try:
             value = func(t, x, inputs)
@@ -131,6 +133,8 @@ def _guarded(func, role, name, what, size):
                 f"the {what} of the {role} {name!r} raised {type(exc).__name__}: {exc} "
                 f"(at t={t:.9g}, state [{_vector(x)}], inputs [{_vector(inputs)}])"
             ) from exc
+        if value.__class__ is ndarray and value.shape == shape and value.dtype == float64:
+            return value
         value = np.asarray(value)
         if value.dtype.kind not in "fiub" or value.size != size:
             raise BlockError(
@@ -174,7 +178,12 @@ class PlantDynamics:
         does not enter any output the engine reads).
     y_index : ndarray
         Positions of ``y[k]`` among the plant's outputs.
-    output_labels : list of str
+    output_labels : tuple of str
+    output_matrix : (noutputs, n) ndarray
+        Row ``j`` is ``c`` where output ``j`` equals ``c x`` (found by
+        probing), NaN where output ``j`` is not linear in the state.
+    feedthrough : (noutputs,) ndarray
+        The first input each output depends on directly, -1 for none.
     """
 
     system: Any
@@ -188,6 +197,8 @@ class PlantDynamics:
     outputs: Callable
     y_index: np.ndarray
     output_labels: tuple
+    output_matrix: np.ndarray = None
+    feedthrough: np.ndarray = None
 
     @property
     def linear_output(self):
@@ -245,33 +256,35 @@ def _probe_points(n, count, rng):
     return [rng.normal(size=n) * s for s in scales]
 
 
-def _probe_linear_output(out, n, ninputs, y_pos, name, rng):
-    """``C`` if ``h(t, x) = C x`` on random probes, else None; refuses a ``u`` dependence."""
+def probe_outputs(out, n, ninputs, rng):
+    """Classify every output of ``out(t, x, inputs)`` by probing it at random points.
+
+    Returns ``(C, feedthrough)``: ``C`` is ``(noutputs, n)`` with row ``j``
+    the exact ``c`` where output ``j`` equals ``c x`` at every probe (times
+    0, 0.731, 12.5 and states of scales 0.1 to 100, to 1e-12 relative) and
+    NaN where it is not linear in the state; ``feedthrough[j]`` is the first
+    input that output ``j`` depends on directly, or -1.
+    """
     t_probe = [0.0, 0.731, 12.5]
     zero_in = np.zeros(ninputs)
     x_probe = _probe_points(n, 3, rng)
-
-    def y_at(t, x, inputs):
-        return out(t, x, inputs)[y_pos]
-
+    base0 = out(0.0, np.zeros(n), zero_in)
+    feedthrough = np.full(base0.size, -1)
     for t, x in zip(t_probe, x_probe):
-        base = y_at(t, x, zero_in)
+        base = out(t, x, zero_in)
         for j in range(ninputs):
             bumped = zero_in.copy()
             bumped[j] = 1.0 + abs(float(rng.normal()))
-            moved = y_at(t, x, bumped)
-            if np.any(np.abs(moved - base) > 1e-12 * (1.0 + np.abs(base))):
-                return "feedthrough", j
-    h0 = y_at(0.0, np.zeros(n), zero_in)
-    if np.any(h0 != 0):
-        return None, None
-    C = np.column_stack([y_at(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((y_pos.size, 0))
+            moved = np.abs(out(t, x, bumped) - base) > 1e-12 * (1.0 + np.abs(base))
+            feedthrough[moved & (feedthrough < 0)] = j
+    C = np.column_stack([out(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((base0.size, 0))
+    linear = base0 == 0
     for t, x in zip(t_probe, _probe_points(n, 5, rng)[1:] + x_probe[:1]):
-        y = y_at(t, x, zero_in)
+        y = out(t, x, zero_in)
         scale = np.abs(C) @ np.abs(x) + np.abs(y)
-        if not np.all(np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)):
-            return None, None
-    return C, None
+        linear &= np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)
+    C[~linear] = np.nan
+    return C, feedthrough
 
 
 def _declared_output(output, v, n, name):
@@ -334,33 +347,23 @@ def plant_dynamics(plant, *, params=None, output=None):
         model = _statespace_model(system, u_pos, f_pos, y_pos)
     pack = _packer(u_pos, f_pos)
     raw_rhs, raw_out = _caller(system, params, "plant")
-    ninputs = system.ninputs
     upd = _guarded(raw_rhs, "plant", name, "update function", n)
     outf = _guarded(raw_out, "plant", name, "output function", system.noutputs)
-    C = None
-    if isinstance(declared, np.ndarray) or declared is None:
-        C = model.L if model is not None and declared is None else None
-        if C is None:
-            found, j = _probe_linear_output(outf, n, ninputs, y_pos, name, np.random.default_rng(_PROBE_SEED))
-            if isinstance(found, str):
-                raise ValueError(
-                    f"the output y of the plant {name!r} depends directly on its input "
-                    f"{system.input_labels[j]!r} (direct feedthrough: relative degree 0, which "
-                    "Theorems 2-4 exclude); the output y must depend on the state only"
-                )
-            if isinstance(declared, np.ndarray):
-                if found is None or not np.allclose(found, declared, rtol=1e-10, atol=1e-12):
-                    raise ValueError(
-                        f"output=C was declared for the plant {name!r}, but its output "
-                        f"function is not y = C x (probed at random states)"
-                    )
-                found = declared
-            C = found
+    output_matrix, feedthrough = probe_outputs(outf, n, system.ninputs,
+                                               np.random.default_rng(_PROBE_SEED))
+    fed = feedthrough[y_pos]
+    if np.any(fed >= 0):
+        raise ValueError(
+            f"the output y of the plant {name!r} depends directly on its input "
+            f"{system.input_labels[int(fed[fed >= 0][0])]!r} (direct feedthrough: relative "
+            "degree 0, which Theorems 2-4 exclude); the output y must depend on the state only"
+        )
+    C = _output_matrix(declared, output_matrix[y_pos], name)
     if C is not None and np.linalg.matrix_rank(C) < v:
         raise ValueError(f"the output matrix C of the plant {name!r} must have full row rank {v}, "
                          f"got rank {np.linalg.matrix_rank(C)}")
-    if model is not None and isinstance(C, np.ndarray) and not np.array_equal(C, model.L):
-        model = model.replace(L=C)
+    if model is not None and (C is None or not np.allclose(C, model.L, rtol=1e-12, atol=0)):
+        model = None  # the matrices do not describe what the functions compute
 
     def rhs(t, x, u, f):
         return upd(t, x, pack(u, f))
@@ -370,10 +373,25 @@ def plant_dynamics(plant, *, params=None, output=None):
     def outputs(t, x, f):
         return outf(t, x, pack(zeros_u, f))
 
-    return PlantDynamics(system=system, n=n, m=m, l=l, v=v, model=model,
-                         C=None if C is None else np.array(C, dtype=float), rhs=rhs,
+    return PlantDynamics(system=system, n=n, m=m, l=l, v=v, model=model, C=C, rhs=rhs,
                          outputs=outputs, y_index=y_pos,
-                         output_labels=tuple(system.output_labels))
+                         output_labels=tuple(system.output_labels),
+                         output_matrix=output_matrix, feedthrough=feedthrough)
+
+
+def _output_matrix(declared, probed, name):
+    """``C`` of ``y = C x`` from the declaration and the probes, or None (nonlinear output)."""
+    linear = not np.any(np.isnan(probed))
+    if isinstance(declared, str):  # "nonlinear"
+        return None
+    if declared is None:
+        return probed.copy() if linear else None
+    if not linear or not np.allclose(probed, declared, rtol=1e-10, atol=1e-12):
+        raise ValueError(
+            f"output=C was declared for the plant {name!r}, but its output function is not "
+            "y = C x (probed at random states and times)"
+        )
+    return np.array(declared, dtype=float)
 
 
 # -- controllers ---------------------------------------------------------------------------
@@ -423,7 +441,15 @@ def _sources(ctrl, plant):
         elif label in y_labels:
             sources.append(("y", y_labels[label]))
         elif label in plant_outputs:
-            sources.append(("plant", plant_outputs[label]))
+            j = plant_outputs[label]
+            if plant.feedthrough is not None and plant.feedthrough[j] >= 0:
+                raise ValueError(
+                    f"the controller {ctrl.name!r} reads the plant output {label!r}, which "
+                    f"depends directly on the plant input "
+                    f"{plant.system.input_labels[int(plant.feedthrough[j])]!r}: an algebraic "
+                    "loop; feed back signals that depend on the state only"
+                )
+            sources.append(("plant", j))
         else:
             missing.append(label)
     if missing:
@@ -466,16 +492,9 @@ def _linear_law_of(ctrl, sources, plant, u_pos):
 
 
 def _linear_output_row(plant, j):
-    """Row ``c`` with plant output ``j`` equal to ``c x``, for ctrlbounds' linear plants, else None."""
-    label = plant.output_labels[j]
-    if plant.model is not None and label.startswith("x[") and getattr(plant.system, "model", None) is not None:
-        i = int(label[2:-1])
-        row = np.zeros(plant.n)
-        row[i] = 1.0
-        return row
-    if isinstance(plant.system, ct.StateSpace) and not np.any(np.asarray(plant.system.D)[j]):
-        return np.asarray(plant.system.C, dtype=float)[j]
-    return None
+    """Row ``c`` with plant output ``j`` equal to ``c x`` (probed), else None."""
+    row = plant.output_matrix[j]
+    return None if np.any(np.isnan(row)) else row
 
 
 def controller_dynamics(ctrl, plant, *, params=None):
@@ -493,9 +512,13 @@ def controller_dynamics(ctrl, plant, *, params=None):
     sources = _sources(system, plant)
     u_pos = labels_of("u", system.output_labels)
     if u_pos.size != plant.m:
+        unfed = [f"u[{i}]" for i in range(u_pos.size, plant.m)]
+        if not unfed:
+            raise ValueError(f"the controller has {u_pos.size} outputs u but the plant has "
+                             f"{plant.m} inputs")
         raise ValueError(
-            f"the plant's inputs {[f'u[{i}]' for i in range(plant.m)]} must be outputs of the "
-            f"controller {name!r} (it outputs {list(system.output_labels)})"
+            f"the plant's inputs {unfed} are not outputs of the controller {name!r} "
+            f"(it outputs {list(system.output_labels)})"
         )
     if law is None:
         law = _linear_law_of(system, sources, plant, u_pos)

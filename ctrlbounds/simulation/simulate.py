@@ -254,10 +254,11 @@ def _run(clsys, loop, T, X0, signal, options):
     limit = saturation_limit(phi, T[0], options.exit_margin)
     w = loop.initial_state(X0[:n_plant], X0[n_plant:], T[0])
     watch = _Watch(signal, options.jump_warning)
-    eps_slice = loop.eps
+    thresholds = list(zip(range(loop.eps.start, loop.eps.stop), limit.tolist()))
 
     def leaving(state):
-        g = float(np.min(limit - np.abs(state[eps_slice])))
+        """``min_k (limit_k - |eps_k|)``: positive inside, never NaN (NaN counts as past)."""
+        g = min(lim - abs(state.item(k)) for k, lim in thresholds)
         return g if g == g else -np.inf
 
     times, states, exit_time = [], [], None
@@ -328,13 +329,13 @@ class _Watch:
     def __call__(self, t_old, w_old, t_new, w_new):
         if not self.active or self.memo[0] != t_new:
             return
-        f_new = np.array(self.memo[1], dtype=float)
+        f_new = self.memo[1].tolist()
         previous, self.previous = self.previous, (t_new, f_new)
         if previous is None or previous[0] != t_old:
             return
         f_old = previous[1]
-        self.scale = max(self.scale, float(np.max(np.abs(f_old))), float(np.max(np.abs(f_new))))
-        change = float(np.max(np.abs(f_new - f_old)))
+        self.scale = max(self.scale, max(map(abs, f_old)), max(map(abs, f_new)))
+        change = max(abs(a - b) for a, b in zip(f_new, f_old))
         if change > self.jump_warning * (1.0 + self.scale):
             self.active = False
             warnings.warn(
