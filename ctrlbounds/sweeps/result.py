@@ -8,7 +8,7 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-__all__ = ["SweepCase", "SweepResult", "STATUSES"]
+__all__ = ["SweepCase", "SweepResult", "SweepInterrupted", "STATUSES"]
 
 #: Per-case statuses: stayed inside, left the corridor, or could not be simulated.
 STATUSES = ("inside", "exited", "error")
@@ -23,7 +23,8 @@ class SweepCase:
     Attributes
     ----------
     index : int
-        Position in the sweep.
+        Position in the sweep (in a partial result too, where the cases
+        that did not run are left out).
     params : dict
         The parameters ``build`` received.
     status : {"inside", "exited", "error"}
@@ -84,6 +85,20 @@ class SweepResult:
         Last output time.
     elapsed : float
         Wall time of the sweep [s].
+    index : ndarray of int
+        Position of each case in the whole sweep, increasing (default
+        ``0, 1, ...``; in a partial result the finished cases' positions).
+    n_requested : int
+        Number of cases the sweep asked for (default: all are here).
+
+    Notes
+    -----
+    An interrupted sweep (:class:`SweepInterrupted`) gives a *partial*
+    result: it holds only the cases that finished (:attr:`partial`,
+    :attr:`missing`).  Every summary is over those cases, so
+    :attr:`fraction_inside` does not count unrun cases as failures, and
+    ``to_pandas()`` has one row per finished case, indexed by its position
+    in the whole sweep.
     """
 
     names: tuple
@@ -99,6 +114,8 @@ class SweepResult:
     path: np.ndarray
     horizon: float
     elapsed: float
+    index: Optional[np.ndarray] = None
+    n_requested: Optional[int] = None
 
     def __post_init__(self):
         object.__setattr__(self, "params", types.MappingProxyType(
@@ -106,9 +123,28 @@ class SweepResult:
         for name in ("status", "inside", "exit_channel", "path") + _FLOAT_FIELDS:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         object.__setattr__(self, "error", tuple(self.error))
+        count = self.status.size
+        index = np.arange(count) if self.index is None else np.asarray(self.index, dtype=int)
+        requested = count if self.n_requested is None else int(self.n_requested)
+        if index.shape != (count,) or np.any(np.diff(index) <= 0) or \
+                (count and (index[0] < 0 or index[-1] >= requested)):
+            raise ValueError(f"index must be {count} increasing positions in "
+                             f"range({requested}), got {self.index!r}")
+        object.__setattr__(self, "index", _readonly(index))
+        object.__setattr__(self, "n_requested", requested)
 
     def __len__(self):
         return self.status.size
+
+    @property
+    def partial(self):
+        """True when some cases of the sweep did not run (an interrupt)."""
+        return len(self) < self.n_requested
+
+    @property
+    def missing(self):
+        """Positions in the sweep of the cases that did not run."""
+        return np.setdiff1d(np.arange(self.n_requested), self.index)
 
     # -- summaries ---------------------------------------------------------------------
     @property
@@ -133,19 +169,21 @@ class SweepResult:
 
     def _require_simulated(self, what):
         simulated = self.simulated
+        if not len(self):
+            raise ValueError(f"{what}: no case finished (0 of {self.n_requested} ran)")
         if not np.any(simulated):
             raise ValueError(f"{what}: no case was simulated, all {len(self)} failed "
                              f"(first error: {self.error[0]})")
         return simulated
 
     def case(self, index):
-        """The :class:`SweepCase` at `index`."""
+        """The :class:`SweepCase` at position `index` of this result."""
         i = int(index)
         if not -len(self) <= i < len(self):
             raise IndexError(f"case index {index} out of range for a sweep of {len(self)} cases")
         i %= len(self)
         return SweepCase(
-            index=i, params={name: self.params[name][i].item()
+            index=int(self.index[i]), params={name: self.params[name][i].item()
                              if hasattr(self.params[name][i], "item") else self.params[name][i]
                              for name in self.names},
             status=str(self.status[i]), inside=bool(self.inside[i]),
@@ -167,7 +205,8 @@ class SweepResult:
     def summary(self):
         """A few lines: counts, the worst margin, the failures."""
         counts = {s: int(np.sum(self.status == s)) for s in STATUSES}
-        lines = [f"{len(self)} cases over {self.horizon:g} s in {self.elapsed:.1f} s: "
+        run = f"{len(self)} of {self.n_requested} (partial)" if self.partial else f"{len(self)}"
+        lines = [f"{run} cases over {self.horizon:g} s in {self.elapsed:.1f} s: "
                  f"{counts['inside']} inside, {counts['exited']} exited, "
                  f"{counts['error']} errors"]
         if counts["inside"] + counts["exited"]:
@@ -184,7 +223,9 @@ class SweepResult:
 
         Columns after the parameters: ``inside``, ``min_margin``,
         ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
-        ``status``, ``error``, ``path``.  Needs pandas
+        ``status``, ``error``, ``path``.  The index ``case`` is each
+        case's position in the sweep (with gaps in a partial result, whose
+        unrun cases have no row).  Needs pandas
         (``pip install ctrlbounds[pandas]``).
         """
         try:
@@ -199,7 +240,7 @@ class SweepResult:
             "exit_channel": self.exit_channel, "status": self.status.astype(object),
             "error": list(self.error), "path": self.path.astype(object),
         })
-        return pd.DataFrame(columns, index=pd.RangeIndex(len(self), name="case"))
+        return pd.DataFrame(columns, index=pd.Index(np.asarray(self.index), name="case"))
 
     def plot_margins(self, x, y, *, ax=None, log=True):
         """Scatter the cases over parameters `x` and `y`, coloured by margin.
@@ -244,5 +285,49 @@ class SweepResult:
             ax.legend(loc="best")
         ax.set_xlabel(x)
         ax.set_ylabel(y)
-        ax.set_title(f"{int(inside.sum())} of {len(self)} cases inside")
+        ran = f" ({len(self)} of {self.n_requested} ran)" if self.partial else ""
+        ax.set_title(f"{int(inside.sum())} of {len(self)} cases inside{ran}")
         return ax
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep stopped by an interrupt; ``.result`` has the finished cases.
+
+    A :class:`KeyboardInterrupt`, so Ctrl-C still stops a script (or a
+    loop of sweeps); catch it to keep the work done.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The partial result (``result.partial`` is True unless every case
+        had finished).
+    checkpoint : str or None
+        The checkpoint directory, if the sweep kept one.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> empty = SweepResult(names=("a",), params={"a": np.zeros(0)},
+    ...     status=np.zeros(0, "<U6"), inside=np.zeros(0, bool), min_margin=np.zeros(0),
+    ...     max_abs_u=np.zeros(0), max_abs_eps=np.zeros(0), t_exit=np.zeros(0),
+    ...     exit_channel=np.zeros(0, int), error=(), path=np.zeros(0, "<U8"),
+    ...     horizon=2.0, elapsed=0.1, n_requested=8)
+    >>> try:
+    ...     raise SweepInterrupted(empty)
+    ... except KeyboardInterrupt as exc:
+    ...     print(exc.result.partial, len(exc.result.missing))
+    True 8
+    """
+
+    def __init__(self, result, checkpoint=None):
+        super().__init__(result, checkpoint)
+        self.result, self.checkpoint = result, checkpoint
+
+    def __str__(self):
+        text = (f"sweep interrupted: {len(self.result)} of {self.result.n_requested} cases "
+                "finished; the partial result is this exception's .result "
+                "(in IPython: sys.last_value.result)")
+        if self.checkpoint is not None:
+            text += (f"; they are kept in checkpoint {str(self.checkpoint)!r}: the same sweep "
+                     "with the same checkpoint runs only the others")
+        return text
