@@ -17,11 +17,21 @@ one by one (``result.path`` says which).
 
 Beyond one machine.  ``executor`` takes any
 :class:`concurrent.futures.Executor`; chunks of cases are submitted as
-tasks, so each task still vectorizes.  A ``dask.distributed`` client's
-``client.get_executor()`` spreads a sweep over a cluster
-(``pip install ctrlbounds[distributed]``).  With process-based executors
-``build`` and ``f`` must be picklable (dask uses cloudpickle, so lambdas
-work there; ``ProcessPoolExecutor`` needs module-level functions).
+tasks, so each task still vectorizes.  A ``dask.distributed`` client (or
+its ``client.get_executor()``) spreads a sweep over a cluster
+(``pip install ctrlbounds[distributed]``); dask runs the chunk of a worker
+that dies again elsewhere.  With process-based executors ``build`` and
+``f`` must be picklable (dask uses cloudpickle, so lambdas work there;
+``ProcessPoolExecutor`` needs module-level functions).
+
+No lost work.  An interrupt (Ctrl-C) keeps the finished chunks: it raises
+:class:`~ctrlbounds.sweeps.result.SweepInterrupted`, a
+``KeyboardInterrupt`` whose ``.result`` is the partial
+:class:`~ctrlbounds.sweeps.result.SweepResult` (or, with
+``on_interrupt="return"``, returns it with a warning); an executor's
+pending chunks are cancelled at once.  ``checkpoint=directory`` writes
+every finished chunk to disk, and the same sweep started again runs only
+the cases that are not there (``docs/sweeps.md``).
 
 Examples
 --------
@@ -34,27 +44,61 @@ Examples
 >>> result = cb.sweep(build, {"a": (-1.0, 1.0)}, 2.0, n=8, progress=False)
 >>> result.fraction_inside, len(result)
 (1.0, 8)
+
+Keep the work of a long sweep, stop it with Ctrl-C and start it again:
+
+>>> import tempfile
+>>> store = tempfile.mkdtemp()
+>>> try:
+...     result = cb.sweep(build, {"a": (-1.0, 1.0)}, 2.0, n=8, progress=False, checkpoint=store)
+... except KeyboardInterrupt as stop:  # a SweepInterrupted
+...     result = stop.result  # the finished cases; run the same line again to finish
+>>> again = cb.sweep(build, {"a": (-1.0, 1.0)}, 2.0, n=8, progress=False, checkpoint=store)
+>>> bool(np.all(again.min_margin == result.min_margin)), again.partial
+(True, False)
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import numbers
+import os
+import pathlib
+import signal
+import tempfile
+import threading
 import time
-from concurrent.futures import Executor, as_completed
+import warnings
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 
 import numpy as np
 
 from .._validation import as_positive, as_time_grid
 from ..simulation.signals import as_signal
 from ..simulation.simulate import DEFAULTS, _check_initial, _initial_states, simulate
-from .batch_loop import SOLVERS, group_key, outcome_of, run_group
-from .result import SweepResult
-from .space import as_space, sample_space
+from .batch_loop import SOLVERS, CaseOutcome, group_key, outcome_of, run_group
+from .result import SweepInterrupted, SweepResult
+from .space import Interval, as_space, sample_space
 
 __all__ = ["sweep"]
 
 #: Cases per task when an executor is given (each task vectorizes its chunk).
 DEFAULT_CHUNK = 128
+
+#: Cases per chunk in this process with a checkpoint (without one: all in one chunk;
+#: each chunk costs the slow tail of its cases again, see docs/sweeps.md).
+CHECKPOINT_CHUNK = 1024
+
+#: Version of the checkpoint's files.
+CHECKPOINT_FORMAT = 1
+
+#: The choices of ``sweep(on_interrupt=...)``.
+ON_INTERRUPT = ("raise", "return")
+
+#: Seconds between two looks at the interrupt flag while waiting for an executor.
+_POLL = 0.2
 
 
 class _MissingParameterError(KeyError):
@@ -171,13 +215,13 @@ def _time_grid(T):
     return as_time_grid("T", T)
 
 
-def _check_options(build, executor, progress, chunk_size, method):
+def _check_options(build, executor, progress, chunk_size, method, checkpoint, on_interrupt):
     if not callable(build):
         raise TypeError(f"build must be a callable build(params) -> (closed_loop, x0), "
                         f"got {build!r}")
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
-        raise TypeError(f"executor must be a concurrent.futures.Executor (or have .submit), "
-                        f"got {executor!r}")
+        raise TypeError(f"executor must be a concurrent.futures.Executor or a "
+                        f"dask.distributed Client, got {executor!r}")
     if not isinstance(progress, bool):
         raise TypeError(f"progress must be True or False, got {progress!r}")
     if chunk_size is not None and (isinstance(chunk_size, bool)
@@ -186,6 +230,21 @@ def _check_options(build, executor, progress, chunk_size, method):
         raise ValueError(f"chunk_size must be a positive integer or None, got {chunk_size!r}")
     if method not in SOLVERS:
         raise ValueError(f"unknown method {method!r}; use one of {tuple(SOLVERS)}")
+    if checkpoint is not None and not isinstance(checkpoint, (str, os.PathLike)):
+        raise TypeError(f"checkpoint must be a path (str or os.PathLike) or None, "
+                        f"got {checkpoint!r}")
+    if on_interrupt not in ON_INTERRUPT:
+        raise ValueError(f"on_interrupt must be one of {ON_INTERRUPT}, got {on_interrupt!r}")
+
+
+def _solver_options(method, rtol, atol, exit_margin):
+    return {
+        "method": method,
+        "rtol": as_positive("rtol", DEFAULTS["rtol"] if rtol is None else rtol),
+        "atol": as_positive("atol", DEFAULTS["atol"] if atol is None else atol),
+        "exit_margin": as_positive("exit_margin",
+                                   DEFAULTS["exit_margin"] if exit_margin is None else exit_margin),
+    }
 
 
 def _case_rows(points, names):
@@ -197,17 +256,28 @@ def _scalar(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _progress_bar(total, enabled):
+def _progress_bar(total, done, enabled):
     if not enabled:
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc="sweep", unit="case")
+    return tqdm(total=total, initial=done, desc="sweep", unit="case")
+
+
+def _chunk_size(chunk_size, executor, checkpoint, count):
+    """Cases per chunk: the user's, else by where the sweep runs (see ``sweep``)."""
+    if chunk_size is not None:
+        return int(chunk_size)
+    if executor is not None:
+        return DEFAULT_CHUNK
+    if checkpoint is not None:
+        return CHECKPOINT_CHUNK
+    return max(count, 1)
 
 
 def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=None,
           progress=True, corners=False, chunk_size=None, rtol=None, atol=None,
-          exit_margin=None, method="Radau"):
+          exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise"):
     """Simulate a family of closed loops over a parameter space.
 
     Parameters
@@ -229,16 +299,19 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
         Seed of the sampler (default 0: reproducible).
     f : None, callable, array_like or Signal, optional
         The disturbance, shared by all cases (as in ``cb.simulate``).
-    executor : concurrent.futures.Executor, optional
-        Runs chunks of cases as tasks (e.g. ``client.get_executor()`` of a
-        ``dask.distributed`` client).  Default: in this process.
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Runs chunks of cases as tasks (a ``ThreadPoolExecutor``, a
+        ``ProcessPoolExecutor``, a dask ``Client`` or its
+        ``client.get_executor()``).  Default: in this process.
     progress : bool, optional
         Show a tqdm progress bar (default True).
     corners : bool, optional
         Add the corners of the box (default False).
     chunk_size : int, optional
-        Cases per task: default all cases in this process (the best
-        vectorization), 128 with an executor.
+        Cases per chunk (the unit of vectorization, of an interrupt's loss
+        and of the checkpoint).  Default: 128 with an executor; in this
+        process all cases in one chunk (the fastest), or 1024 with a
+        checkpoint.
     rtol, atol, exit_margin : float, optional
         As in :func:`~ctrlbounds.simulate` (defaults ``1e-8``, ``1e-10``,
         ``1e-14``).
@@ -246,6 +319,15 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
         Batch solver: the 7-stage Radau IIA method (default; stiff) or the
         Dormand-Prince method of ``solve_batch`` (explicit: only for
         non-stiff loops).
+    checkpoint : str or os.PathLike, optional
+        A directory that keeps every finished chunk (created if needed).
+        The same sweep started again with the same directory runs only
+        the cases not in it; a directory of another sweep is refused.
+    on_interrupt : {"raise", "return"}, optional
+        On an interrupt (Ctrl-C, a ``KeyboardInterrupt`` in a chunk):
+        ``"raise"`` (default) raises :class:`SweepInterrupted`, whose
+        ``.result`` has the finished cases; ``"return"`` returns that
+        partial result with a warning.
 
     Returns
     -------
@@ -253,16 +335,21 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
         Per case: the parameters, ``status``, ``inside``, ``min_margin``,
         ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
         ``error`` and ``path``; ``fraction_inside``, ``worst()``,
-        ``failures()``, ``to_pandas()``, ``plot_margins(x, y)``.
+        ``failures()``, ``to_pandas()``, ``plot_margins(x, y)``;
+        ``partial`` is True after an interrupt with ``"return"``.
 
     Raises
     ------
     TypeError, ValueError
         For bad arguments (an empty or inverted interval, ``n < 1``, an
-        unknown sampler, ...), or when ``build`` needs a parameter that the
-        space does not define (the message names it).  A ``build`` that
-        raises for some cases does not stop the sweep: those cases get
-        ``status == "error"`` and their error text.
+        unknown sampler, a checkpoint of another sweep, ...), or when
+        ``build`` needs a parameter that the space does not define (the
+        message names it).  A ``build`` that raises for some cases does
+        not stop the sweep: those cases get ``status == "error"`` and
+        their error text.
+    SweepInterrupted
+        On an interrupt with ``on_interrupt="raise"`` (a
+        ``KeyboardInterrupt``, so scripts still stop).
 
     Notes
     -----
@@ -274,60 +361,204 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
     The verdicts and margins are those of :func:`~ctrlbounds.simulate`
     on the same output times: margins from eps, exits at the same
     threshold.  Measured agreement and speed: ``docs/robustness.md``.
+
+    An interrupt loses at most the chunks that were running: the
+    executor's pending chunks are cancelled at once and running ones are
+    not waited for.  A partial result leaves the unrun cases out
+    (``result.missing``); its summaries are over the finished cases.  The
+    checkpoint checks that it belongs to the same space, ``n``,
+    ``sampler``, ``seed``, ``corners``, output times and solver options;
+    it cannot check ``build`` and ``f``: pass the same ones.  See
+    ``docs/sweeps.md``.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0), "logistic")
+    >>> def build(p):
+    ...     plant = cb.linear_plant([[p["a"]]], [[1.0]], [[1.0]])
+    ...     return cb.closed_loop(plant, phi, cb.state_feedback([[p["a"]]], [[1.0]], [[1.0]], 2.0)), [0.5]
+    >>> result = cb.sweep(build, {"a": (-1.0, 1.0)}, 2.0, n=8, progress=False)
+    >>> result.fraction_inside, len(result), result.partial
+    (1.0, 8, False)
     """
     started = time.perf_counter()
-    _check_options(build, executor, progress, chunk_size, method)
+    _check_options(build, executor, progress, chunk_size, method, checkpoint, on_interrupt)
     space = as_space(space)
     T = _time_grid(T)
-    options = {
-        "method": method,
-        "rtol": as_positive("rtol", DEFAULTS["rtol"] if rtol is None else rtol),
-        "atol": as_positive("atol", DEFAULTS["atol"] if atol is None else atol),
-        "exit_margin": as_positive("exit_margin",
-                                   DEFAULTS["exit_margin"] if exit_margin is None else exit_margin),
-    }
+    options = _solver_options(method, rtol, atol, exit_margin)
     points = sample_space(space, n, sampler=sampler, seed=seed, corners=corners)
     names = tuple(space)
     rows = _case_rows(points, names)
-    bar = _progress_bar(len(rows), progress)
+    out = [None] * len(rows)
+    store = None
+    if checkpoint is not None:
+        store = _Checkpoint(checkpoint, _fingerprint(space, n, sampler, seed, corners, T,
+                                                     options, rows))
+        store.load(out)
+    todo = [i for i, outcome in enumerate(out) if outcome is None]
+    size = _chunk_size(chunk_size, executor, checkpoint, len(todo))
+    chunks = [todo[k:k + size] for k in range(0, len(todo), size)]
+    bar = _progress_bar(len(rows), len(rows) - len(todo), progress)
     try:
-        outcomes = _dispatch(build, rows, T, f, options, executor, chunk_size, bar)
+        with _InterruptFlag() as flag:
+            interrupted = _dispatch(build, rows, chunks, T, f, options, _as_executor(executor),
+                                    bar, _recorder(out, store), flag)
     except _MissingParameterError as exc:
         raise ValueError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()
-    return _collect(names, points, outcomes, T, time.perf_counter() - started)
+    result = _collect(names, points, out, T, time.perf_counter() - started)
+    if interrupted:
+        return _interrupted(result, on_interrupt, checkpoint)
+    return result
 
 
-def _dispatch(build, rows, T, f, options, executor, chunk_size, bar):
-    """Run the cases in chunks, here or on `executor`; returns per-case triples."""
-    size = chunk_size or (len(rows) if executor is None else DEFAULT_CHUNK)
-    chunks = [(start, rows[start:start + size]) for start in range(0, len(rows), size)]
-    out = [None] * len(rows)
+def _interrupted(result, on_interrupt, checkpoint):
+    """Raise :class:`SweepInterrupted`, or warn and return the partial result."""
+    if on_interrupt == "raise":
+        raise SweepInterrupted(result, checkpoint)
+    warnings.warn(f"sweep interrupted: returning the {len(result)} of {result.n_requested} "
+                  "cases that finished (result.partial is True)", UserWarning, stacklevel=3)
+    return result
+
+
+class _InterruptFlag:
+    """Remembers a Ctrl-C during the sweep, also where its KeyboardInterrupt is lost.
+
+    Python drops an exception raised in a gc callback (dask's scheduler
+    installs one), so an interrupt handled there would be forgotten.  In
+    the main thread, while Python's default SIGINT handler is in place,
+    this one takes its place: it sets :attr:`raised`, then raises
+    KeyboardInterrupt as before; :meth:`check` raises it again.
+    """
+
+    def __init__(self):
+        self.raised, self._previous = False, None
+
+    def __enter__(self):
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc_info):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def _handle(self, signum, frame):
+        self.raised = True
+        raise KeyboardInterrupt
+
+    def check(self):
+        """Raise KeyboardInterrupt if an interrupt came (even one that was lost)."""
+        if self.raised:
+            raise KeyboardInterrupt
+
+
+def _as_executor(executor):
+    """A concurrent.futures executor: a dask Client gives its ``get_executor()``."""
+    if executor is None or isinstance(executor, Executor):
+        return executor
+    get_executor = getattr(executor, "get_executor", None)
+    return get_executor() if callable(get_executor) else executor
+
+
+def _recorder(out, store):
+    """``record(indices, outcomes)``: keep a finished chunk (and write it to `store`)."""
+    def record(indices, outcomes):
+        for i, outcome in zip(indices, outcomes):
+            out[i] = outcome
+        if store is not None:
+            store.save(indices, outcomes)
+
+    return record
+
+
+def _dispatch(build, rows, chunks, T, f, options, executor, bar, record, flag):
+    """Run the chunks here or on `executor`, `record` each; True if interrupted."""
     if executor is None:
-        for start, chunk in chunks:
-            shown = [0]
-
-            def advance(done, shown=shown):
-                if bar is not None and done > shown[0]:
-                    bar.update(done - shown[0])
-                    shown[0] = done
-
-            out[start:start + len(chunk)] = _run_chunk(build, chunk, T, f, options, advance)
-            advance(len(chunk))
-        return out
-    futures = {executor.submit(_run_chunk, build, chunk, T, f, options): (start, len(chunk))
-               for start, chunk in chunks}
-    for future in as_completed(futures):
-        start, count = futures[future]
-        out[start:start + count] = future.result()
-        if bar is not None:
-            bar.update(count)
-    return out
+        return _run_here(build, rows, chunks, T, f, options, bar, record, flag)
+    return _run_on(executor, build, rows, chunks, T, f, options, bar, record, flag)
 
 
-def _collect(names, points, outcomes, T, elapsed):
+def _run_here(build, rows, chunks, T, f, options, bar, record, flag):
+    """The chunks one after the other in this process; an interrupt loses the running one."""
+    try:
+        for indices in chunks:
+            advance = _advancer(bar)
+            record(indices, _run_chunk(build, [rows[i] for i in indices], T, f, options, advance))
+            advance(len(indices))
+            flag.check()
+    except KeyboardInterrupt:
+        return True
+    return False
+
+
+def _advancer(bar):
+    """A progress callback of one chunk: moves `bar` to the chunk's count of done cases."""
+    shown = [0]
+
+    def advance(done):
+        if bar is not None and done > shown[0]:
+            bar.update(done - shown[0])
+            shown[0] = done
+
+    return advance
+
+
+def _run_on(executor, build, rows, chunks, T, f, options, bar, record, flag):
+    """The chunks as tasks of `executor`; on an interrupt, cancel the rest and keep the done."""
+    pending = {}
+    try:
+        for indices in chunks:
+            future = executor.submit(_run_chunk, build, [rows[i] for i in indices], T, f, options)
+            pending[_check_future(future, executor)] = indices
+            flag.check()
+        while pending:
+            done, _ = wait(pending, timeout=_POLL, return_when=FIRST_COMPLETED)
+            flag.check()
+            for future in done:
+                indices = pending.pop(future)
+                record(indices, future.result())
+                if bar is not None:
+                    bar.update(len(indices))
+    except KeyboardInterrupt:
+        _cancel(pending)
+        _harvest(pending, record)
+        return True
+    except BaseException:
+        _cancel(pending)
+        raise
+    return False
+
+
+def _check_future(future, executor):
+    if not isinstance(future, Future):
+        getattr(future, "cancel", lambda: None)()
+        raise TypeError(f"executor.submit must return a concurrent.futures.Future, got "
+                        f"{type(future).__module__}.{type(future).__name__} from {executor!r}")
+    return future
+
+
+def _cancel(pending):
+    """Cancel every chunk not started (running ones are left, not waited for)."""
+    for future in pending:
+        future.cancel()
+
+
+def _harvest(pending, record):
+    """Record the chunks that finished while the interrupt was handled."""
+    for future, indices in pending.items():
+        if future.done() and not future.cancelled() and future.exception() is None:
+            record(indices, future.result())
+
+
+def _collect(names, points, out, T, elapsed):
+    """The :class:`SweepResult` of the finished cases (``None`` in `out`: not run)."""
+    done = np.array([i for i, triple in enumerate(out) if triple is not None], dtype=int)
+    outcomes = [out[i] for i in done]
     count = len(outcomes)
     arrays = {name: np.full(count, np.nan) for name in ("min_margin", "max_abs_u",
                                                           "max_abs_eps", "t_exit")}
@@ -347,8 +578,122 @@ def _collect(names, points, outcomes, T, elapsed):
         for name in arrays:
             arrays[name][i] = getattr(outcome, name)
     return SweepResult(
-        names=names, params=points, status=status, inside=inside, exit_channel=channel,
-        error=tuple(errors), path=np.array(paths, dtype="<U8"), horizon=float(T[-1]),
-        elapsed=elapsed, **arrays,
+        names=names, params={name: points[name][done] for name in names}, status=status,
+        inside=inside, exit_channel=channel, error=tuple(errors),
+        path=np.array(paths, dtype="<U8"), horizon=float(T[-1]), elapsed=elapsed,
+        index=done, n_requested=len(out), **arrays,
     )
 
+
+# -- the checkpoint ------------------------------------------------------------------------
+def _fingerprint(space, n, sampler, seed, corners, T, options, rows):
+    """What makes two sweeps the same one, as JSON values (build and f cannot be compared)."""
+    if sampler != "grid" and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)):
+        raise ValueError(f"checkpoint needs the same points in every run: seed must be an "
+                         f"integer (or sampler='grid'), got seed={seed!r}")
+    return {
+        "format": CHECKPOINT_FORMAT,
+        "space": {name: _describe_axis(axis) for name, axis in space.items()},
+        "n": int(n), "sampler": sampler, "seed": None if seed is None else int(seed),
+        "corners": bool(corners),
+        "T": {"size": int(T.size), "first": float(T[0]), "last": float(T[-1])},
+        "T_sha256": hashlib.sha256(np.ascontiguousarray(T, dtype=float).tobytes()).hexdigest(),
+        **options,
+        "cases": len(rows),
+        "points_sha256": hashlib.sha256(repr(rows).encode()).hexdigest(),
+    }
+
+
+#: The fingerprint's digests, by what they stand for (for the refusal's message).
+_DIGESTS = {"T_sha256": "the output times", "points_sha256": "the sampled points"}
+
+
+def _describe_axis(axis):
+    if isinstance(axis, Interval):
+        return ["interval", axis.low, axis.high]
+    return ["choice", [repr(value) for value in axis.values]]
+
+
+class _Checkpoint:
+    """A directory of finished chunks: ``sweep.json`` and one ``chunk-<first>.json`` each.
+
+    Every file is written to a temporary name and renamed (atomic), so a
+    crash or an interrupt leaves either a whole chunk or none.
+    """
+
+    MANIFEST = "sweep.json"
+
+    def __init__(self, path, fingerprint):
+        self.path = pathlib.Path(path)
+        self._open(fingerprint)
+
+    def _open(self, fingerprint):
+        if self.path.exists() and not self.path.is_dir():
+            raise ValueError(f"checkpoint={str(self.path)!r} is a file; give a directory")
+        self.path.mkdir(parents=True, exist_ok=True)
+        manifest = self.path / self.MANIFEST
+        if manifest.exists():
+            _compare(self.path, json.loads(manifest.read_text()), _as_json(fingerprint))
+        elif any(self.path.iterdir()):
+            raise ValueError(f"checkpoint={str(self.path)!r} is neither empty nor a sweep "
+                             f"checkpoint (no {self.MANIFEST}); give a new directory")
+        else:
+            self._write(manifest, fingerprint)
+
+    def load(self, out):
+        """Fill `out` with the outcomes of the chunks already in the directory."""
+        for file in sorted(self.path.glob("chunk-*.json")):
+            try:
+                chunk = json.loads(file.read_text())
+                pairs = [(int(i), _decode(case)) for i, case in zip(chunk["indices"], chunk["cases"])]
+            except (ValueError, KeyError, TypeError) as exc:
+                warnings.warn(f"checkpoint file {str(file)!r} is unreadable ({exc}); its "
+                              "cases run again", UserWarning, stacklevel=4)
+                continue
+            for i, triple in pairs:
+                if 0 <= i < len(out):
+                    out[i] = triple
+
+    def save(self, indices, outcomes):
+        """Write one finished chunk."""
+        chunk = {"indices": [int(i) for i in indices], "cases": [_encode(o) for o in outcomes]}
+        self._write(self.path / f"chunk-{int(indices[0]):09d}.json", chunk)
+
+    def _write(self, target, content):
+        fd, temporary = tempfile.mkstemp(dir=self.path, prefix=".tmp-", suffix=".json")
+        try:
+            with os.fdopen(fd, "w") as stream:
+                json.dump(content, stream)
+                stream.flush()
+                os.fsync(stream.fileno())
+            os.replace(temporary, target)
+        except BaseException:
+            pathlib.Path(temporary).unlink(missing_ok=True)
+            raise
+
+
+def _as_json(value):
+    return json.loads(json.dumps(value))
+
+
+def _compare(path, stored, wanted):
+    """Refuse a checkpoint whose sweep differs from this one, naming what differs."""
+    differ = [key for key in sorted(set(stored) | set(wanted)) if stored.get(key) != wanted.get(key)]
+    if not differ:
+        return
+    details = "; ".join(f"{_DIGESTS[key]} differ" if key in _DIGESTS
+                        else f"{key}: checkpoint {stored.get(key)!r}, now {wanted.get(key)!r}"
+                        for key in differ)
+    raise ValueError(f"checkpoint={str(path)!r} belongs to another sweep ({details}); "
+                     "use a new directory, or delete this one to start again")
+
+
+def _encode(triple):
+    outcome, error, path = triple
+    return {"outcome": None if outcome is None else dataclasses.asdict(outcome),
+            "error": error, "path": path}
+
+
+def _decode(case):
+    outcome = case["outcome"]
+    return (None if outcome is None else CaseOutcome(**outcome), case["error"], case["path"])
