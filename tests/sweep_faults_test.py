@@ -43,7 +43,8 @@ class CountingBuild:
 
     ``how="raise"`` raises KeyboardInterrupt there; ``how="signal"`` sends
     SIGINT to this process (a real Ctrl-C, arriving wherever the main thread
-    is); ``how="interrupt_main"`` uses ``_thread.interrupt_main()`` (a worker
+    is); ``how="swallowed"`` sends it and drops the KeyboardInterrupt;
+    ``how="interrupt_main"`` uses ``_thread.interrupt_main()`` (a worker
     thread's way to interrupt the main thread).
     """
 
@@ -60,6 +61,12 @@ class CountingBuild:
                 raise KeyboardInterrupt
             if self.how == "signal":
                 os.kill(os.getpid(), signal.SIGINT)
+            elif self.how == "swallowed":
+                try:  # as Python does in a gc callback, or a careless `except BaseException`
+                    os.kill(os.getpid(), signal.SIGINT)
+                    threading.Event().wait(1.0)  # the handler runs here, at the latest
+                except KeyboardInterrupt:
+                    pass
             else:
                 import _thread
 
@@ -140,6 +147,15 @@ def test_interrupt_in_process_keeps_finished_chunks(full, how):
     np.testing.assert_array_equal(part.missing, np.arange(2 * CHUNK, N))
     assert counting.calls == 2 * CHUNK + 2  # stopped at once: no later chunk was built
     assert_same_cases(part, full)
+
+
+@pytest.mark.timeout(60)
+def test_interrupt_lost_inside_a_chunk_stops_the_sweep_after_it(full):
+    counting = CountingBuild(interrupt_at=2 * CHUNK + 2, how="swallowed")
+    with pytest.raises(SweepInterrupted, match="^sweep interrupted: 12 of 24 cases") as info:
+        sweep(counting, SPACE, HORIZON, **ARGS)
+    assert counting.calls == 3 * CHUNK  # the chunk went on, then the sweep stopped
+    assert_same_cases(info.value.result, full)
 
 
 @pytest.mark.timeout(60)
