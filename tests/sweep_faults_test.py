@@ -216,7 +216,8 @@ def test_result_index_is_checked():
 # --- executors ---------------------------------------------------------------------------
 @pytest.mark.timeout(60)
 def test_interrupt_with_thread_pool_cancels_pending_chunks(full):
-    counting = CountingBuild(interrupt_at=2 * CHUNK + 1, how="interrupt_main")  # chunk 2 started: 0 or 1 done
+    # call 2 * CHUNK + 1 starts chunk 2: chunk 0 or 1 is done
+    counting = CountingBuild(interrupt_at=2 * CHUNK + 1, how="interrupt_main")
     with ThreadPoolExecutor(2) as pool:
         with pytest.raises(SweepInterrupted) as info:
             sweep(counting, SPACE, HORIZON, executor=pool, **ARGS)
@@ -319,7 +320,8 @@ def test_checkpoint_resume_runs_only_the_missing_cases(full, tmp_path):
 
 @pytest.mark.timeout(60)
 def test_checkpoint_of_an_executor_run_resumes_in_process(full, tmp_path):
-    counting = CountingBuild(interrupt_at=2 * CHUNK + 1, how="interrupt_main")  # chunk 2 started: 0 or 1 done
+    # call 2 * CHUNK + 1 starts chunk 2: chunk 0 or 1 is done
+    counting = CountingBuild(interrupt_at=2 * CHUNK + 1, how="interrupt_main")
     with ThreadPoolExecutor(2) as pool:
         with pytest.raises(SweepInterrupted) as info:
             sweep(counting, SPACE, HORIZON, executor=pool, checkpoint=tmp_path, **ARGS)

@@ -291,7 +291,7 @@ class SweepResult:
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """A sweep stopped by an interrupt; ``.result`` has the finished cases.
+    """A sweep stopped by an interrupt, with its finished cases.
 
     A :class:`KeyboardInterrupt`, so Ctrl-C still stops a script (or a
     loop of sweeps); catch it to keep the work done.

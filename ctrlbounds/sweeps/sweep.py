@@ -425,7 +425,7 @@ def _interrupted(result, on_interrupt, checkpoint):
 
 
 class _InterruptFlag:
-    """Remembers a Ctrl-C during the sweep, also where its KeyboardInterrupt is lost.
+    """Remembers a Ctrl-C, also one whose KeyboardInterrupt was lost.
 
     Python drops an exception raised in a gc callback (dask's scheduler
     installs one), so an interrupt handled there would be forgotten.  In
@@ -615,7 +615,7 @@ def _describe_axis(axis):
 
 
 class _Checkpoint:
-    """A directory of finished chunks: ``sweep.json`` and one ``chunk-<first>.json`` each.
+    """A directory of chunks: ``sweep.json``, a ``chunk-<first>.json`` each.
 
     Every file is written to a temporary name and renamed (atomic), so a
     crash or an interrupt leaves either a whole chunk or none.
@@ -633,19 +633,27 @@ class _Checkpoint:
         self.path.mkdir(parents=True, exist_ok=True)
         manifest = self.path / self.MANIFEST
         if manifest.exists():
-            _compare(self.path, json.loads(manifest.read_text()), _as_json(fingerprint))
-        elif any(self.path.iterdir()):
+            _compare(self.path, self._read_manifest(manifest), _as_json(fingerprint))
+        elif any(not entry.name.startswith(".tmp-") for entry in self.path.iterdir()):
             raise ValueError(f"checkpoint={str(self.path)!r} is neither empty nor a sweep "
                              f"checkpoint (no {self.MANIFEST}); give a new directory")
         else:
             self._write(manifest, fingerprint)
+
+    def _read_manifest(self, manifest):
+        try:
+            return json.loads(manifest.read_text())
+        except ValueError as exc:
+            raise ValueError(f"checkpoint={str(self.path)!r}: {self.MANIFEST} is unreadable "
+                             f"({exc}); delete the directory to start again") from None
 
     def load(self, out):
         """Fill `out` with the outcomes of the chunks already in the directory."""
         for file in sorted(self.path.glob("chunk-*.json")):
             try:
                 chunk = json.loads(file.read_text())
-                pairs = [(int(i), _decode(case)) for i, case in zip(chunk["indices"], chunk["cases"])]
+                pairs = [(int(i), _decode(case))
+                         for i, case in zip(chunk["indices"], chunk["cases"])]
             except (ValueError, KeyError, TypeError) as exc:
                 warnings.warn(f"checkpoint file {str(file)!r} is unreadable ({exc}); its "
                               "cases run again", UserWarning, stacklevel=4)
@@ -678,7 +686,8 @@ def _as_json(value):
 
 def _compare(path, stored, wanted):
     """Refuse a checkpoint whose sweep differs from this one, naming what differs."""
-    differ = [key for key in sorted(set(stored) | set(wanted)) if stored.get(key) != wanted.get(key)]
+    keys = sorted(set(stored) | set(wanted))
+    differ = [key for key in keys if stored.get(key) != wanted.get(key)]
     if not differ:
         return
     details = "; ".join(f"{_DIGESTS[key]} differ" if key in _DIGESTS
