@@ -61,7 +61,7 @@ from .simulation import (
     simulate,
 )
 from .plotting import plot_corridor, plot_response
-from .sweeps import Choice, Interval, SweepResult, sweep
+from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
 from . import lmi
 
 __version__ = "0.1.0"
@@ -104,6 +104,8 @@ __all__ = [
     "plot_response",
     "Choice",
     "Interval",
+    "SweepCase",
+    "SweepInterrupted",
     "SweepResult",
     "sweep",
     "lmi",

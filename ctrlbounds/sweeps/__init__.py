@@ -7,8 +7,8 @@
 - :mod:`.sweep` -- :func:`sweep` itself: sampling, building, chunking, executors, progress.
 """
 
-from .result import SweepCase, SweepResult
+from .result import SweepCase, SweepInterrupted, SweepResult
 from .space import Choice, Interval
 from .sweep import sweep
 
-__all__ = ["sweep", "SweepResult", "SweepCase", "Interval", "Choice"]
+__all__ = ["sweep", "SweepResult", "SweepCase", "SweepInterrupted", "Interval", "Choice"]
