@@ -54,6 +54,8 @@ from .engine import BlockError, ClosedLoopSpec, closed_loop
 from .simulation import (
     CorridorExit,
     CorridorResponse,
+    DisturbanceJumpWarning,
+    SimulationOptions,
     PiecewiseConstant,
     Signal,
     band_limited_white_noise,
@@ -95,6 +97,8 @@ __all__ = [
     "BlockError",
     "CorridorExit",
     "CorridorResponse",
+    "DisturbanceJumpWarning",
+    "SimulationOptions",
     "PiecewiseConstant",
     "Signal",
     "band_limited_white_noise",

@@ -253,3 +253,46 @@ def test_controller_returning_nan_is_named():
         with pytest.raises(cb.BlockError, match=r"^the output u of the controller 'sqrt_ctrl' "
                                                 r"returned a non-finite value \[nan\] at t=0\.25"):
             cb.simulate(cb.closed_loop(plant, PHI, ctrl), 1.0, [0.1])
+
+
+# -- sweeps over user plants ----------------------------------------------------------------
+def _pendulum_case(p):
+    """A damped pendulum of uncertain gravity and damping, a controller on eps (module level: picklable)."""
+    pendulum = ct.nlsys(
+        lambda t, x, u, q: [x[1], -q["g"] * np.sin(x[0]) - q["c"] * x[1] + u[0]],
+        lambda t, x, u, q: [x[0] + 0.5 * x[1]], states=2, params={"g": p["g"], "c": p["c"]},
+        inputs=["u[0]"], outputs=["y[0]"], name="pendulum")
+    ctrl = ct.nlsys(None, lambda t, x, u, q: [-4.0 * np.tanh(u[0])], inputs=["eps[0]"],
+                    outputs=["u[0]"], name="ctrl")
+    phi = cb.eps_transform(cb.Corridor(-0.6, 0.6))
+    return cb.closed_loop(pendulum, phi, ctrl), [0.3, 0.0]
+
+
+SPACE = {"g": (5.0, 15.0), "c": (0.0, 0.5)}
+
+
+def _loop_of_simulate(rows, T):
+    out = []
+    for params in rows:
+        clsys, x0 = _pendulum_case(params)
+        out.append(cb.simulate(clsys, T, x0, on_exit="return"))
+    return out
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("executor", [None, "processes"])
+def test_sweep_over_user_plants_equals_a_loop(executor):
+    from concurrent.futures import ProcessPoolExecutor
+
+    T = np.linspace(0.0, 3.0, 301)
+    pool = ProcessPoolExecutor(2) if executor else None
+    try:
+        result = cb.sweep(_pendulum_case, SPACE, T, n=8, progress=False, executor=pool, chunk_size=4)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    assert list(result.path) == ["simulate"] * 8
+    rows = [{name: result.params[name][i] for name in SPACE} for i in range(8)]
+    for i, resp in enumerate(_loop_of_simulate(rows, T)):
+        assert result.inside[i] == resp.inside
+        assert result.min_margin[i] == resp.min_margin

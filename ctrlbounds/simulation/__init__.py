@@ -14,7 +14,8 @@ from .signals import (
     band_limited_white_noise,
     saturate,
 )
-from .simulate import simulate
+from .options import SimulationOptions
+from .simulate import DisturbanceJumpWarning, simulate
 
 __all__ = [
     "BatchSolution",
@@ -32,4 +33,6 @@ __all__ = [
     "band_limited_white_noise",
     "saturate",
     "simulate",
+    "DisturbanceJumpWarning",
+    "SimulationOptions",
 ]

@@ -62,13 +62,6 @@ def breakpoints(T, signal, band):
     return cuts[(cuts > T[0]) & (cuts < T[-1])]
 
 
-def refined(T, points=3):
-    """`T` with `points` equally spaced times inserted in each interval."""
-    fractions = np.arange(1, points + 1) / (points + 1)
-    inner = (T[:-1, None] + np.diff(T)[:, None] * fractions).ravel()
-    return np.sort(np.concatenate([T, inner]))
-
-
 def check_corridor_before(band, t_exit, t_last):
     """At an exit, refuse a corridor that is empty between the last output time and the exit.
 
@@ -224,7 +217,7 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
         raise ValueError("f was given but the plant has no disturbance input (it has no f[j] inputs)")
     signal = as_signal(f, n_f)
     phi = spec.transform
-    phi.band.check(refined(T))
+    phi.band.check(T)
     loop = spec.loop(params)
     X0 = initial_states(clsys, x0)
     n_plant = spec.plant_dynamics.n

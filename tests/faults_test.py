@@ -1,0 +1,130 @@
+"""The fault suite: every probe of the adversarial review (issue 11) as a test.
+
+Each probe once missed an exit, hung, crashed deep inside numpy or returned
+a silent wrong answer; each test bounds its time and asserts the exact
+outcome now (exit times to 1e-8 where they are known in closed form).
+The sweep's interrupt and Dask probes live in ``sweep_faults_test.py``.
+"""
+
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+import ctrlbounds as cb
+
+SIGMOIDS = ["logistic", "rational", "exponential"]
+TIGHT = dict(rtol=1e-10, atol=1e-12)
+
+
+def drift_loop(lower, width, sigmoid="logistic", gain=0.0):
+    """``x' = f - gain * eps`` (f = 1: a unit drift) on ``(lower, lower + width)``."""
+    plant = cb.linear_plant([[0.0]], [[1.0]], [[1.0]], D=[[1.0]])
+    phi = cb.eps_transform(cb.Corridor(lower, lower + width), sigmoid)
+    return cb.closed_loop(plant, phi, cb.state_feedback([[0.0]], [[1.0]], [[1.0]], K=gain))
+
+
+def user_drift_loop(lower, width, sigmoid="logistic"):
+    """The same drift as a user ct.nlsys plant and controller (the functions path)."""
+    plant = ct.nlsys(lambda t, x, u, p: [u[0] + u[1]], lambda t, x, u, p: [x[0]], states=1,
+                     inputs=["u[0]", "f[0]"], outputs=["y[0]"], name="plant")
+    ctrl = ct.nlsys(None, lambda t, x, u, p: [0.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"],
+                    name="ctrl")
+    return cb.closed_loop(plant, cb.eps_transform(cb.Corridor(lower, lower + width), sigmoid), ctrl)
+
+
+# -- exits away from zero ---------------------------------------------------------------------
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("sigmoid", SIGMOIDS)
+@pytest.mark.parametrize("offset", [0.0, 128.0, 1e3, 1e6])
+@pytest.mark.parametrize("build", [drift_loop, user_drift_loop], ids=["matrix", "functions"])
+def test_drift_exits_at_half_a_width(build, offset, sigmoid):
+    clsys = build(offset, 1.0, sigmoid)
+    with pytest.raises(cb.CorridorExit) as info:
+        cb.simulate(clsys, 2.0, [offset + 0.5], f=1.0, **TIGHT)
+    np.testing.assert_allclose(info.value.t, 0.5, rtol=0, atol=1e-8)
+    resp = info.value.response
+    assert resp.min_margin >= 0 and np.all(np.isfinite(resp.outputs))
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("method", ["Radau", "RK45"])
+@pytest.mark.parametrize("offset", [1e3, 1e6])
+def test_sweep_finds_the_drift_exit_away_from_zero(offset, method):
+    def build(p):
+        return drift_loop(offset, 1.0, p["sigmoid"]), [offset + 0.5]
+
+    result = cb.sweep(build, {"sigmoid": SIGMOIDS}, 2.0, sampler="grid", progress=False,
+                      f=1.0, method=method, **TIGHT)
+    assert list(result.status) == ["exited"] * 3
+    np.testing.assert_allclose(result.t_exit, 0.5, rtol=0, atol=1e-8)
+
+
+@pytest.mark.timeout(60)
+def test_tiny_gain_far_from_zero_ends():
+    """A gain of 5e-10 cannot hold the drift: the run ends with the exit, it does not hang."""
+    clsys = drift_loop(1e3, 1.0, gain=5e-10)
+    resp = cb.simulate(clsys, 2.0, [1e3 + 0.5], f=1.0, on_exit="return", **TIGHT)
+    np.testing.assert_allclose(resp.t_exit, 0.5, rtol=0, atol=1e-8)
+
+
+# -- hangs -----------------------------------------------------------------------------------
+@pytest.mark.timeout(30)
+def test_a_horizon_the_solvers_cannot_step_is_refused():
+    clsys = drift_loop(-1.0, 2.0, gain=1.0)
+    with pytest.raises(ValueError, match=r"^the time span 1e-300 .* is too short"):
+        cb.simulate(clsys, 1e-300, [0.0])
+
+
+@pytest.mark.timeout(30)
+def test_max_steps_bounds_the_work():
+    clsys = drift_loop(-1.0, 2.0, gain=1.0)
+    with pytest.raises(RuntimeError, match=r"reached max_steps=20 steps at t="):
+        cb.simulate(clsys, 100.0, [0.0], f=lambda t: np.sin(50 * t), max_steps=20)
+
+
+@pytest.mark.timeout(30)
+def test_a_disturbance_that_becomes_infinite_is_named():
+    clsys = drift_loop(-1.0, 2.0, gain=1.0)
+    with pytest.raises(ValueError, match=r"non-finite.*t=2"):
+        cb.simulate(clsys, 4.0, [0.0], f=lambda t: np.where(np.asarray(t) > 2, np.inf, 0.0))
+
+
+# -- the corridor along the whole run -----------------------------------------------------------
+@pytest.mark.timeout(30)
+def test_a_corridor_that_closes_after_its_check_times_is_refused():
+    band = cb.Corridor(lambda t: 0.05 * t - 1.0, 2.0)  # lower crosses upper at t = 60
+    clsys = cb.closed_loop(cb.linear_plant([[-1.0]], [[1.0]], [[1.0]]), cb.eps_transform(band),
+                           cb.state_feedback([[-1.0]], [[1.0]], [[1.0]], K=1.0))
+    with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 0 at "
+                                         r"t=60\.0 \(lower=2\.0, upper=2\.0\)"):
+        cb.simulate(clsys, np.linspace(0.0, 80.0, 801), [0.5])
+
+
+@pytest.mark.timeout(30)
+def test_a_corridor_that_closes_between_output_times_is_refused():
+    """Lower touches upper only inside (1.0, 1.1): found at the run's end, not taken for an exit."""
+    band = cb.Corridor(lambda t: 1.5 - 40 * (np.asarray(t) - 1.05) ** 2 - 0.6, 1.0,
+                       dlower=lambda t: -80 * (np.asarray(t) - 1.05), check_times=[0.0])
+    clsys = cb.closed_loop(cb.linear_plant([[-1.0]], [[1.0]], [[1.0]]), cb.eps_transform(band),
+                           cb.state_feedback([[-1.0]], [[1.0]], [[1.0]], K=1.0))
+    with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 0 at t=1\.0"):
+        cb.simulate(clsys, np.linspace(0.0, 2.0, 21), [0.8])
+
+
+# -- disturbances ----------------------------------------------------------------------------
+@pytest.mark.timeout(30)
+def test_an_undeclared_jump_warns():
+    clsys = drift_loop(-1.0, 2.0, gain=5.0)
+    with pytest.warns(cb.DisturbanceJumpWarning,
+                      match=r"^the disturbance changed by 2 between two solver steps"):
+        cb.simulate(clsys, 3.0, [0.0], f=lambda t: np.where(np.asarray(t) < 1.3, -1.0, 1.0))
+
+
+@pytest.mark.timeout(30)
+def test_a_smooth_disturbance_does_not_warn():
+    clsys = drift_loop(-1.0, 2.0, gain=5.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cb.simulate(clsys, 10.0, [0.0], f=lambda t: np.sin(3 * np.asarray(t)))
