@@ -3,18 +3,25 @@
 The corridor (2_20) of the paper is ``lower_i(t) < y_i(t) < upper_i(t)`` with
 bounds that are bounded together with their first derivatives.  A
 :class:`Bound` is one such vector-valued function of time together with its
-derivative.  Every variant implements the same two methods:
+derivative.  Every variant implements the same three methods:
 
 ``value(t)``
     ``(size,) + shape(t)`` array of ``g(t)``.
 ``derivative(t)``
     ``(size,) + shape(t)`` array of ``dg/dt``.
+``breakpoints(t0, t1)``
+    sorted instants in ``(t0, t1)`` where ``g`` is continuous but not C1
+    (declared kinks); empty for the smooth shapes.  Between two consecutive
+    breakpoints every bound is C1 and ``derivative`` is exact; at a
+    breakpoint it is either one-sided value.  The simulator restarts its
+    integrator there, as at a disturbance's jumps.
 
 Bounds combine with ``+``, ``-`` and multiplication by numbers, keeping
-their derivatives exact, so the paper's shapes ((2_9), (2_11), (5_11),
-(5_12), Example 7) are sums of a few elementary pieces.  A user callable
-without a derivative gets the central finite difference of
-:class:`FunctionBound`.
+their derivatives exact and their breakpoints, so the paper's shapes
+((2_9), (2_11), (5_11), (5_12), Example 7) are sums of a few elementary
+pieces.  A user callable without a derivative gets the central finite
+difference of :class:`FunctionBound`; samples ``(times, values)`` are
+interpolated piecewise linearly by :class:`Interpolated`.
 """
 
 from __future__ import annotations
@@ -25,18 +32,20 @@ import numbers
 
 import numpy as np
 
-from .._validation import as_finite_scalar
+from .._validation import as_finite_scalar, as_time_grid, frozen_array
 
 __all__ = [
     "Bound",
     "Constant",
     "FunctionBound",
+    "Interpolated",
     "Stacked",
     "Sum",
     "Scaled",
     "Piecewise",
     "SignSwitched",
     "as_bound",
+    "central_difference",
 ]
 
 
@@ -45,12 +54,127 @@ def _as_time(t):
     return t
 
 
+#: Step of the central difference relative to ``max(1, |t|)``: it balances
+#: the truncation error ``h**2 |g'''| / 6`` against rounding, ``eps |g| / h``.
+FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+
+_NO_BREAKPOINTS = frozen_array(np.empty(0))
+
+
+def _interval(t0, t1):
+    """Check the ends of the open interval of :meth:`Bound.breakpoints`."""
+    t0 = as_finite_scalar("t0", t0)
+    t1 = as_finite_scalar("t1", t1)
+    if t1 < t0:
+        raise ValueError(f"breakpoints() needs t0 <= t1, got t0={t0!r}, t1={t1!r}")
+    return t0, t1
+
+
+def _inside(points, t0, t1):
+    """Entries of the sorted read-only array `points` in ``(t0, t1)`` (a view)."""
+    t0, t1 = _interval(t0, t1)
+    lo = np.searchsorted(points, t0, side="right")
+    return points[lo:np.searchsorted(points, t1, side="left")]
+
+
+def _union(arrays):
+    """Sorted, read-only union of breakpoint arrays."""
+    arrays = [a for a in arrays if a.size]
+    if not arrays:
+        return _NO_BREAKPOINTS
+    return arrays[0] if len(arrays) == 1 else frozen_array(np.unique(np.concatenate(arrays)))
+
+
+def as_kinks(name, kinks):
+    """Declared kink instants as a sorted, read-only, finite 1-D array."""
+    if kinks is None:
+        return _NO_BREAKPOINTS
+    if isinstance(kinks, (bool, np.bool_, str)) or callable(kinks):
+        raise TypeError(f"{name} must be a sequence of times, got {kinks!r}")
+    try:
+        arr = np.asarray(kinks, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a sequence of times, got {kinks!r}") from exc
+    if arr.ndim != 1:
+        raise ValueError(
+            f"{name} must be a 1-D sequence of times, got an array of shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {name}={arr.tolist()!r}")
+    return frozen_array(np.unique(arr))
+
+
+def nearest_kink(kinks, t):
+    """The entry of the sorted, non-empty array `kinks` nearest to each `t`."""
+    j = np.searchsorted(kinks, t)
+    left, right = kinks[np.maximum(j - 1, 0)], kinks[np.minimum(j, kinks.size - 1)]
+    return np.where(np.abs(t - left) <= np.abs(right - t), left, right)
+
+
+def _one_sided(t, h, kinks):
+    """+1 (forward) or -1 (backward) where a kink lies in ``(t - h, t + h)``, else 0.
+
+    At or right of the kink the difference looks forward, left of it
+    backward, so that it never straddles the kink.
+    """
+    side = np.zeros(t.shape)
+    if kinks.size:
+        kink = nearest_kink(kinks, t)
+        near = np.abs(kink - t) < h
+        side[near] = np.where(t[near] >= kink[near], 1.0, -1.0)
+    return side
+
+
+def central_difference(value, t, kinks=_NO_BREAKPOINTS):
+    """Finite-difference derivative of a function of time.
+
+    The central difference ``(g(t+h) - g(t-h)) / (2h)`` with
+    ``h = FD_STEP * max(1, |t|)`` (error ``h**2 |g'''| / 6``); within a step
+    of a kink the second-order one-sided difference
+    ``(4 g(t+s) - g(t+2s) - 3 g(t)) / (2s)``, ``s = +/-h``, on the side of
+    `t` (forward at the kink itself): a one-sided derivative there, never
+    the average of both sides.
+
+    Parameters
+    ----------
+    value : callable
+        ``value(t)`` for a 1-D array ``t`` returns a ``(size, len(t))`` array.
+    t : array_like
+        Times.
+    kinks : ndarray, optional
+        Sorted kink instants.
+
+    Returns
+    -------
+    ndarray, shape ``(size,) + shape(t)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = lambda t: np.abs(t - 1.0)[np.newaxis]
+    >>> central_difference(g, [0.0, 1.0, 2.0], np.array([1.0])).round(6)
+    array([[-1.,  1.,  1.]])
+    """
+    t = _as_time(t)
+    flat = t.reshape(-1)
+    h = FD_STEP * np.maximum(1.0, np.abs(flat))
+    out = (value(flat + h) - value(flat - h)) / (2.0 * h)
+    side = _one_sided(flat, h, kinks)
+    near = side != 0
+    if np.any(near):
+        tn, s = flat[near], side[near] * h[near]
+        out[:, near] = (4.0 * value(tn + s) - value(tn + 2.0 * s) - 3.0 * value(tn)) / (2.0 * s)
+    return out.reshape(out.shape[:1] + t.shape)
+
+
 class Bound(abc.ABC):
     """A C1 vector function of time ``g(t)`` with its derivative.
 
     Subclasses set :attr:`size` and implement :meth:`value` and
     :meth:`derivative`; both take ``t`` of any shape and return an array of
-    shape ``(size,) + t.shape``.
+    shape ``(size,) + t.shape``.  A bound with kinks (continuous, not C1)
+    also overrides :meth:`breakpoints`; composites return the union of
+    their parts'.
     """
 
     size: int = 1
@@ -63,16 +187,49 @@ class Bound(abc.ABC):
     def derivative(self, t):
         """Return ``dg/dt``, shape ``(size,) + shape(t)``."""
 
+    def breakpoints(self, t0, t1):
+        """Return the kinks of ``g`` in the open interval ``(t0, t1)``.
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Ends of the open interval, finite, ``t0 <= t1``.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Sorted, read-only instants where ``g`` is continuous but not
+            C1.  Between two consecutive ones ``g`` is C1 and
+            :meth:`derivative` is exact; at one of them it is either
+            one-sided value.  Empty for a C1 bound (the default).
+
+        Raises
+        ------
+        ValueError
+            If `t0` or `t1` is not finite or ``t1 < t0``.
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> cb.funnel(2.0, 1.0, 0.5).breakpoints(0.0, 10.0)
+        array([], dtype=float64)
+        >>> ramp = cb.FunctionBound(lambda t: 1.0 - t)
+        >>> cb.piecewise([ramp, 0.0], [1.0], kinks=True).breakpoints(0.0, 10.0)
+        array([1.])
+        """
+        return _inside(_NO_BREAKPOINTS, t0, t1)
+
     def jet(self, t):
-        """Return ``(g(t), dg/dt(t))`` together (composites evaluate once)."""
+        """Return ``(g(t), dg/dt(t))``; composites evaluate once."""
         return self.value(t), self.derivative(t)
 
     def compile(self):
-        """Return ``jet(t)`` for one float ``t``: ``(values, slopes)`` as tuples of floats.
+        """Return a fast ``jet(t)`` for one float ``t``.
 
-        The simulator calls the compiled jet at every right-hand-side
-        evaluation; the paper's shapes compile to plain ``math`` code.  The
-        default wraps :meth:`jet`.
+        The compiled jet returns ``(values, slopes)`` as tuples of floats.
+        The simulator calls it at every right-hand-side evaluation; the
+        paper's shapes compile to plain ``math`` code.  The default wraps
+        :meth:`jet`.
         """
         def jet(t):
             value, slope = self.jet(np.asarray(t, dtype=float))
@@ -107,7 +264,7 @@ class Bound(abc.ABC):
 
 
 class Constant(Bound):
-    """A constant bound ``g(t) = c`` (``c`` scalar or a vector of channels)."""
+    """A constant bound ``g(t) = c``, scalar or one per channel."""
 
     def __init__(self, c):
         c = np.atleast_1d(np.asarray(c, dtype=float))
@@ -143,19 +300,40 @@ class FunctionBound(Bound):
         returns the wrong shape, it is called once per time (slower).
     derivative : callable, optional
         ``dg/dt`` with the same conventions.  Without it the derivative is
-        the central finite difference ``(g(t+h) - g(t-h)) / (2h)`` with
+        :func:`central_difference`: ``(g(t+h) - g(t-h)) / (2h)`` with
         ``h = eps**(1/3) * max(1, |t|)`` (error ``h**2 |g'''| / 6``: about
         ``1e-10`` relative for smooth ``g`` near ``t = 0``, growing like
-        ``t**2``); `func` must then also be defined slightly before ``t = 0``.
+        ``t**2``), one-sided within ``h`` of a kink; `func` must then also
+        be defined slightly before ``t = 0``.  A given derivative is used as
+        given (:func:`ctrlbounds.reference_corridor` checks it).
     size : int, optional
         Number of channels; found by evaluating ``func(0.0)`` if omitted.
     name : str
-        Used in error messages.
+        Used in error messages (the derivative is called ``d<name>``).
+    kinks : sequence of float, optional
+        Instants where ``g`` is continuous but not C1, reported by
+        :meth:`breakpoints`.
+
+    Raises
+    ------
+    TypeError
+        If `func` or `derivative` is not callable, or `kinks` is not a
+        sequence of times.
+    ValueError
+        If ``func(0.0)`` is not a number or a vector, or `kinks` is not
+        finite and 1-D.
+
+    Examples
+    --------
+    >>> import numpy as np, ctrlbounds as cb
+    >>> g = cb.FunctionBound(lambda t: 2.0 + np.abs(np.sin(t)), kinks=[np.pi])
+    >>> g.breakpoints(0.0, 5.0)
+    array([3.14159265])
+    >>> g.derivative([np.pi / 2, np.pi]).round(6)  # right-sided at the kink
+    array([[0., 1.]])
     """
 
-    _STEP = np.finfo(float).eps ** (1.0 / 3.0)
-
-    def __init__(self, func, derivative=None, *, size=None, name="bound"):
+    def __init__(self, func, derivative=None, *, size=None, name="bound", kinks=None):
         if not callable(func):
             raise TypeError(f"{name} must be a number, a Bound or a callable g(t), got {func!r}")
         if derivative is not None and not callable(derivative):
@@ -163,6 +341,7 @@ class FunctionBound(Bound):
         self.func = func
         self.dfunc = derivative
         self.name = name
+        self.kinks = as_kinks("kinks", kinks)
         if size is None:
             first = np.atleast_1d(self._call(func, np.asarray(0.0)))
             if first.ndim != 1:
@@ -198,13 +377,15 @@ class FunctionBound(Bound):
 
     def _call_once(self, func, t, label):
         """``func(t)`` for one scalar time, checked to be a number or a ``(size,)`` vector."""
-        out = np.atleast_1d(self._call(func, t, label))
-        if out.shape not in ((1,), (self.size,)):
-            raise ValueError(
-                f"{label}(t) must return a number or a vector of {self.size} entries, "
-                f"got an array of shape {out.shape} at t={float(t)!r}"
-            )
-        return np.broadcast_to(out, (self.size,))
+        out = self._call(func, t, label)
+        if out.shape == (self.size,):
+            return out
+        if out.shape in ((), (1,)):
+            return np.full(self.size, out.reshape(-1)[0])
+        raise ValueError(
+            f"{label}(t) must return a number or a vector of {self.size} entries, "
+            f"got an array of shape {out.shape} at t={float(t)!r}"
+        )
 
     def value(self, t):
         return self._evaluate(self.func, t, self.name)
@@ -212,12 +393,108 @@ class FunctionBound(Bound):
     def derivative(self, t):
         if self.dfunc is not None:
             return self._evaluate(self.dfunc, t, f"d{self.name}")
-        t = _as_time(t)
-        h = self._STEP * np.maximum(1.0, np.abs(t))
-        return (self.value(t + h) - self.value(t - h)) / (2.0 * h)
+        return central_difference(self.value, t, self.kinks)
+
+    def breakpoints(self, t0, t1):
+        return _inside(self.kinks, t0, t1)
 
     def __repr__(self):
-        return f"FunctionBound({self.func!r}, derivative={self.dfunc!r})"
+        kinks = f", kinks={self.kinks.tolist()!r}" if self.kinks.size else ""
+        return f"FunctionBound({self.func!r}, derivative={self.dfunc!r}{kinks})"
+
+
+class Interpolated(Bound):
+    """Piecewise linear interpolation of samples ``(times, values)``.
+
+    This is how python-control gives a signal: values at sample times,
+    linearly interpolated in between.  Before ``times[0]`` and after
+    ``times[-1]`` the end values are held.  The derivative is the slope of
+    the segment ``[times[k], times[k+1])`` containing ``t`` (zero outside),
+    so at a sample time it is the right-hand slope; the breakpoints are the
+    sample times where the slope changes.
+
+    Parameters
+    ----------
+    times : array_like, shape (K,)
+        Strictly increasing, finite sample times, ``K >= 2``.
+    values : array_like, shape (K,) or (size, K)
+        Finite samples, one row per channel.
+    name : str
+        Used in error messages.
+
+    Raises
+    ------
+    TypeError
+        If `times` or `values` is not an array of numbers.
+    ValueError
+        If `times` is not a strictly increasing grid of at least 2 finite
+        times, or `values` is not finite or does not have ``K`` columns.
+
+    Examples
+    --------
+    >>> from ctrlbounds.corridors.bounds import Interpolated
+    >>> r = Interpolated([0.0, 1.0, 3.0], [0.0, 2.0, 2.0])
+    >>> r.value([0.5, 2.0, 9.0]), r.derivative([0.5, 1.0, 9.0])
+    (array([[1., 2., 2.]]), array([[2., 0., 0.]]))
+    >>> r.breakpoints(-1.0, 5.0)
+    array([0., 1.])
+    """
+
+    def __init__(self, times, values, *, name="signal"):
+        times = as_time_grid(f"the times of {name}", times)
+        try:
+            values = np.array(values, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"the values of {name} must be an array of numbers, got {values!r}") from exc
+        if values.ndim not in (1, 2) or values.shape[-1] != times.size:
+            raise ValueError(
+                f"the values of {name} must have shape ({times.size},) or (v, {times.size}) for "
+                f"{times.size} sample times, got shape {values.shape}"
+            )
+        values = values.reshape(1, -1) if values.ndim == 1 else values
+        if not np.all(np.isfinite(values)):
+            i, k = np.argwhere(~np.isfinite(values))[0]
+            raise ValueError(
+                f"the values of {name} must be finite, got {float(values[i, k])!r} in channel {i} "
+                f"at t={float(times[k])!r}"
+            )
+        zero = np.zeros((values.shape[0], 1))
+        # slopes[:, k] holds on [times[k-1], times[k]); anchors are the segments' left ends.
+        self.slopes = frozen_array(np.hstack((zero, np.diff(values, axis=1) / np.diff(times), zero)))
+        self.anchor_times = frozen_array(np.concatenate(([times[0]], times)))
+        self.anchor_values = frozen_array(np.hstack((values[:, :1], values)))
+        self.kinks = frozen_array(times[np.any(np.diff(self.slopes, axis=1) != 0, axis=0)])
+        self.size = values.shape[0]
+
+    def jet(self, t):
+        t = _as_time(t)
+        k = np.searchsorted(self.anchor_times[1:], t, side="right")
+        slope = self.slopes[:, k]
+        return self.anchor_values[:, k] + slope * (t - self.anchor_times[k]), slope
+
+    def value(self, t):
+        return self.jet(t)[0]
+
+    def derivative(self, t):
+        return self.jet(t)[1]
+
+    def breakpoints(self, t0, t1):
+        return _inside(self.kinks, t0, t1)
+
+    def compile(self):
+        times = self.anchor_times[1:].tolist()
+        anchors, starts = self.anchor_values.T.tolist(), self.anchor_times.tolist()
+        slopes = self.slopes.T.tolist()
+
+        def jet(t):
+            k = bisect.bisect_right(times, t)
+            dt, slope = t - starts[k], slopes[k]
+            return tuple(v + s * dt for v, s in zip(anchors[k], slope)), tuple(slope)
+
+        return jet
+
+    def __repr__(self):
+        return f"Interpolated(<{self.anchor_times.size - 1} samples, {self.size} channel(s)>)"
 
 
 class Stacked(Bound):
@@ -234,6 +511,9 @@ class Stacked(Bound):
 
     def derivative(self, t):
         return np.concatenate([p.derivative(t) for p in self.parts], axis=0)
+
+    def breakpoints(self, t0, t1):
+        return _union([p.breakpoints(t0, t1) for p in self.parts])
 
     def compile(self):
         parts = [p.compile() for p in self.parts]
@@ -261,7 +541,7 @@ def _common_size(*bounds):
 
 
 class Sum(Bound):
-    """``g(t) = g_1(t) + g_2(t) + ...`` (channels broadcast from size 1)."""
+    """``g(t) = g_1(t) + g_2(t) + ...``, channels broadcast from 1."""
 
     def __init__(self, *terms):
         self.terms = terms
@@ -278,6 +558,9 @@ class Sum(Bound):
 
     def derivative(self, t):
         return self._add("derivative", t)
+
+    def breakpoints(self, t0, t1):
+        return _union([term.breakpoints(t0, t1) for term in self.terms])
 
     def compile(self):
         terms, size = [t.compile() for t in self.terms], self.size
@@ -319,6 +602,9 @@ class Scaled(Bound):
     def derivative(self, t):
         return self.factor * self.bound.derivative(t)
 
+    def breakpoints(self, t0, t1):
+        return self.bound.breakpoints(t0, t1)
+
     def jet(self, t):
         value, slope = self.bound.jet(t)
         return self.factor * value, self.factor * slope
@@ -334,10 +620,12 @@ class Scaled(Bound):
 
 
 class Piecewise(Bound):
-    """A C1 bound made of pieces: ``pieces[j]`` on ``[breaks[j-1], breaks[j])``.
+    """A bound made of pieces, C1 except at declared kinks.
 
-    Example 7 of the paper uses ``2 cos(t) + 0.2`` on ``[0, 2 pi]`` and the
-    constant ``2.2`` afterwards: ``Piecewise([sinusoid(2, 1, 0.2, cos=True), 2.2], [2*pi])``.
+    ``pieces[j]`` holds on ``[breaks[j-1], breaks[j])``.  Every join must be
+    continuous; a join is also C1 unless it is declared a kink, and the
+    declared kinks are reported by :meth:`breakpoints` (with the pieces'
+    own breakpoints inside their intervals).
 
     Parameters
     ----------
@@ -345,15 +633,43 @@ class Piecewise(Bound):
         ``len(breaks) + 1`` pieces.
     breaks : sequence of float
         Strictly increasing switching times.
+    kinks : bool or sequence of float
+        Which joins may be continuous but not C1: ``False`` (default, every
+        join must be C1), ``True`` (every join), or the list of those
+        breaks.
     rtol : float
-        Relative tolerance of the C1 check: at each break the value and the
-        derivative of both neighbours must agree to ``rtol * (1 + |g|)``,
-        otherwise a ``ValueError`` names the break and the jump.
+        Relative tolerance of the join checks: at each break the values of
+        both neighbours (and, at a join not declared a kink, their
+        derivatives) must agree to ``rtol * (1 + |g|)``, otherwise a
+        ``ValueError`` names the break and the jump.
+
+    Raises
+    ------
+    ValueError
+        If the numbers of pieces and breaks do not match, the breaks are
+        not strictly increasing, a declared kink is not a break, or a join
+        jumps.
+
+    Examples
+    --------
+    Example 7 of the paper uses ``2 cos(t) + 0.2`` on ``[0, 2 pi]`` and the
+    constant ``2.2`` afterwards (a C1 join):
+
+    >>> import numpy as np, ctrlbounds as cb
+    >>> upper = cb.piecewise([cb.sinusoid(2, 1, 0.2, cos=True), 2.2], [2 * np.pi])
+    >>> upper.breakpoints(0.0, 10.0)
+    array([], dtype=float64)
+
+    A ramp that stops at ``t = 1`` has a kink there:
+
+    >>> ramp = cb.piecewise([cb.FunctionBound(lambda t: 2.0 - t), 1.0], [1.0], kinks=True)
+    >>> ramp.breakpoints(0.0, 10.0), ramp.derivative([0.5, 1.0, 1.5])
+    (array([1.]), array([[-1.,  0.,  0.]]))
     """
 
-    def __init__(self, pieces, breaks, *, rtol=1e-9):
+    def __init__(self, pieces, breaks, *, kinks=False, rtol=1e-9):
         self.pieces = tuple(as_bound(p, name=f"pieces[{j}]") for j, p in enumerate(pieces))
-        self.breaks = np.asarray(breaks, dtype=float).reshape(-1)
+        self.breaks = frozen_array(np.asarray(breaks, dtype=float).reshape(-1))
         if len(self.pieces) != self.breaks.size + 1:
             raise ValueError(
                 f"Piecewise needs len(breaks) + 1 = {self.breaks.size + 1} pieces, "
@@ -362,16 +678,47 @@ class Piecewise(Bound):
         if not np.all(np.isfinite(self.breaks)) or np.any(np.diff(self.breaks) <= 0):
             raise ValueError(f"breaks must be finite and strictly increasing, got {self.breaks.tolist()}")
         self.size = _common_size(*self.pieces)
+        self.kinks = self._declared_kinks(kinks)
+        rtol = as_finite_scalar("rtol", rtol)
         for j, tb in enumerate(self.breaks):
-            left, right = self.pieces[j], self.pieces[j + 1]
-            for what, method in (("value", "value"), ("derivative", "derivative")):
-                a = getattr(left, method)(tb)
-                b = getattr(right, method)(tb)
-                if np.any(np.abs(a - b) > rtol * (1.0 + np.abs(a))):
+            self._check_join(j, tb, rtol)
+
+    def _declared_kinks(self, kinks):
+        if kinks is None or kinks is False:
+            return _NO_BREAKPOINTS
+        if kinks is True:
+            return self.breaks
+        kinks = as_kinks("kinks", kinks)
+        stray = kinks[~np.isin(kinks, self.breaks)]
+        if stray.size:
+            raise ValueError(
+                f"kinks must be among the breaks {self.breaks.tolist()!r}, got {float(stray[0])!r}; "
+                "pass kinks=True to allow a kink at every break"
+            )
+        return kinks
+
+    def _check_join(self, j, tb, rtol):
+        """Raise unless the join at ``breaks[j]`` is continuous (and C1 unless a kink)."""
+        left, right = self.pieces[j], self.pieces[j + 1]
+        kink = tb in self.kinks
+        for what in ("value",) if kink else ("value", "derivative"):
+            a, b = getattr(left, what)(tb), getattr(right, what)(tb)
+            if np.any(np.abs(a - b) > rtol * (1.0 + np.abs(a))):
+                jump = f"the {what} jumps from {np.squeeze(a).tolist()!r} to {np.squeeze(b).tolist()!r}"
+                if kink:
                     raise ValueError(
-                        f"Piecewise bound is not C1 at t={float(tb)!r}: the {what} jumps "
-                        f"from {np.squeeze(a).tolist()!r} to {np.squeeze(b).tolist()!r}"
+                        f"Piecewise bound jumps at the declared kink t={float(tb)!r}: {jump}; "
+                        "a kink must be continuous"
                     )
+                hint = "" if what == "value" else (
+                    f"; declare the join a kink (kinks=[{float(tb)!r}] or kinks=True) if it is one")
+                raise ValueError(f"Piecewise bound is not C1 at t={float(tb)!r}: {jump}{hint}")
+
+    def breakpoints(self, t0, t1):
+        t0, t1 = _interval(t0, t1)
+        edges = np.concatenate(([t0], np.clip(self.breaks, t0, t1), [t1]))
+        own = [p.breakpoints(a, b) for p, a, b in zip(self.pieces, edges[:-1], edges[1:])]
+        return _union([_inside(self.kinks, t0, t1)] + own)
 
     def _select(self, method, t):
         t = _as_time(t)
@@ -397,7 +744,7 @@ class Piecewise(Bound):
 
 
 class SignSwitched(Bound):
-    """``g(t) * c_pos`` where ``g(t) > 0`` and ``g(t) * c_neg`` where ``g(t) < 0``.
+    """``c_pos g(t)`` where ``g(t) > 0``, ``c_neg g(t)`` where not.
 
     This is how the corridors of Examples 1 and 2, ``r_low g < y < r_up g``,
     turn around when ``g(t) < 0``: the lower bound is then ``r_up g``.
@@ -420,6 +767,9 @@ class SignSwitched(Bound):
     def derivative(self, t):
         return self.jet(t)[1]
 
+    def breakpoints(self, t0, t1):
+        return self.g.breakpoints(t0, t1)
+
     def compile(self):
         inner, c_pos, c_neg = self.g.compile(), self.c_pos, self.c_neg
 
@@ -432,7 +782,7 @@ class SignSwitched(Bound):
 
 
 def as_bound(value, derivative=None, *, name="bound"):
-    """Normalize a number, vector, callable or :class:`Bound` to a Bound.
+    """Normalize a number, vector, callable or Bound to a Bound.
 
     A list or tuple whose entries are not all numbers is taken as one bound
     per channel and stacked.
