@@ -1,26 +1,66 @@
 """The output corridor (2_20): ``lower_i(t) < y_i(t) < upper_i(t)``.
 
 A :class:`Corridor` holds the two bounds of ``v`` output channels, checks at
-construction that ``lower < upper`` on a grid of times, and answers the
-questions every other layer asks: the bounds and their derivatives at a time,
-whether an output is strictly inside, and how far it is from the nearer bound.
+construction that ``lower < upper`` on a grid of times with a width that
+double precision resolves, and answers the questions every other layer asks:
+the bounds and their derivatives at a time, their kinks (breakpoints),
+whether an output is strictly inside, and how far it is from the nearer
+bound.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .._validation import reject_unknown_kwargs
-from .bounds import as_bound
+from .._validation import frozen_array
+from .bounds import _union, as_bound
 
-__all__ = ["Corridor"]
+__all__ = ["Corridor", "as_check_times"]
 
 #: Times on which a new corridor is checked unless told otherwise.
-DEFAULT_CHECK_TIMES = np.linspace(0.0, 50.0, 5001)
+DEFAULT_CHECK_TIMES = frozen_array(np.linspace(0.0, 50.0, 5001))
+
+#: A corridor narrower than this many ulps of its position is refused: the
+#: coordinate change divides by the width, and ``y`` has only this many
+#: representable values inside.
+RESOLVABLE_ULPS = 16
+
+
+def as_check_times(check_times):
+    """Validate `check_times` (``None``: the default grid).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        A non-empty, finite 1-D array of times.
+
+    Raises
+    ------
+    TypeError
+        If `check_times` is not an array of numbers.
+    ValueError
+        If it is empty, not 1-D or not finite.
+    """
+    if check_times is None:
+        return DEFAULT_CHECK_TIMES
+    try:
+        times = np.asarray(check_times, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"check_times must be a 1-D array of times, got {check_times!r}") from exc
+    if times.ndim != 1 or times.size == 0:
+        raise ValueError(
+            f"check_times must be a non-empty 1-D array of times, got shape {times.shape}; "
+            "pass e.g. np.linspace(0, t_end, 1001), or omit it for linspace(0, 50, 5001)"
+        )
+    bad = ~np.isfinite(times)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise ValueError(f"check_times must be finite, got check_times[{k}]={float(times[k])!r}")
+    return times
 
 
 class Corridor:
-    """Time-varying box ``lower_i(t) < y_i(t) < upper_i(t)``, eq. (2_20).
+    """Time-varying box ``lower_i < y_i < upper_i``, eq. (2_20).
 
     Parameters
     ----------
@@ -35,14 +75,22 @@ class Corridor:
         Time derivatives of user callables.  Without them a central finite
         difference is used (see :class:`~ctrlbounds.corridors.bounds.FunctionBound`).
     check_times : array_like, optional
-        Times at which ``lower < upper`` is checked when the corridor is
-        built (default ``linspace(0, 50, 5001)``).  A failure raises a
-        ``ValueError`` that names the channel, the time and both values.
+        Non-empty, finite 1-D array of times at which :meth:`check` runs
+        when the corridor is built (default ``linspace(0, 50, 5001)``).
 
     Attributes
     ----------
     v : int
         Number of output channels.
+
+    Raises
+    ------
+    TypeError
+        If a bound is not a number, vector, callable or Bound, or an
+        unknown keyword is given.
+    ValueError
+        If the channel counts differ, `check_times` is empty, not 1-D or
+        not finite, or :meth:`check` fails on `check_times`.
 
     Notes
     -----
@@ -58,9 +106,8 @@ class Corridor:
     (1, True)
     """
 
-    def __init__(self, lower, upper, dlower=None, dupper=None, **kwargs):
-        check_times = kwargs.pop("check_times", None)
-        reject_unknown_kwargs("Corridor", kwargs)
+    def __init__(self, lower, upper, dlower=None, dupper=None, *, check_times=None):
+        times = as_check_times(check_times)
         self._lower = as_bound(lower, dlower, name="lower")
         self._upper = as_bound(upper, dupper, name="upper")
         sizes = {self._lower.size, self._upper.size}
@@ -70,8 +117,7 @@ class Corridor:
                 "give both bounds the same number of channels"
             )
         self.v = max(sizes)
-        times = DEFAULT_CHECK_TIMES if check_times is None else np.asarray(check_times, float)
-        self.check(times.reshape(-1))
+        self.check(times)
 
     # -- evaluation ---------------------------------------------------------
     def _shape(self, values, t):
@@ -107,8 +153,40 @@ class Corridor:
 
     @property
     def bounds(self):
-        """The two :class:`~ctrlbounds.corridors.bounds.Bound` objects ``(lower, upper)``."""
+        """The two bounds ``(lower, upper)``, each a ``Bound``."""
         return self._lower, self._upper
+
+    def breakpoints(self, t0, t1):
+        """Return the kinks of either bound in ``(t0, t1)``.
+
+        The union over both bounds and all channels of
+        :meth:`~ctrlbounds.corridors.bounds.Bound.breakpoints`: between two
+        consecutive ones every bound is C1 and its derivative exact, so the
+        simulator restarts its integrator at them.
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Ends of the open interval, finite, ``t0 <= t1``.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Sorted, read-only instants.
+
+        Raises
+        ------
+        ValueError
+            If `t0` or `t1` is not finite or ``t1 < t0``.
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> band = cb.reference_corridor(([0.0, 1.0, 2.0], [0.0, 1.0, 1.5]), 0.2)
+        >>> band.breakpoints(0.0, 5.0)
+        array([1., 2.])
+        """
+        return _union([self._lower.breakpoints(t0, t1), self._upper.breakpoints(t0, t1)])
 
     # -- questions ----------------------------------------------------------
     def _as_output(self, y, t):
@@ -142,9 +220,44 @@ class Corridor:
         inside = np.all(self.margin(y, t) > 0, axis=0)
         return bool(inside) if np.ndim(inside) == 0 else inside
 
-    def check(self, t):
-        """Raise ``ValueError`` unless ``lower < upper`` (finite) at every time in `t`."""
-        t = np.asarray(t, dtype=float).reshape(-1)
+    def check(self, times):
+        """Check that the corridor is non-empty and resolvable.
+
+        At every time, in every channel: both bounds finite,
+        ``lower < upper``, and a width of at least ``RESOLVABLE_ULPS = 16``
+        ulps of the position ``max(|lower|, |upper|)`` (narrower, double
+        precision cannot tell ``y`` apart inside).  Vectorized: the bounds
+        are evaluated once on all of `times`.
+
+        Parameters
+        ----------
+        times : array_like
+            Finite times, any shape (flattened).
+
+        Raises
+        ------
+        ValueError
+            Naming the channel, the time and both values: if a bound is
+            not finite, ``lower >= upper``, or the width is unresolvable
+            (then also the width, the position, the smallest resolvable
+            width and the remedies); or if `times` is not finite.  The
+            earliest failing time is reported.
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> band = cb.Corridor(0.0, lambda t: 1.0 - t / 10)
+        Traceback (most recent call last):
+        ...
+        ValueError: corridor is empty: lower >= upper in channel 0 at t=10.0 (lower=0.0, upper=0.0)
+        >>> band = cb.Corridor(0.0, lambda t: 1.0 - t / 10, check_times=[0.0, 5.0])
+        >>> band.check([1.0, 2.0])
+        """
+        t = np.asarray(times, dtype=float).reshape(-1)
+        bad = ~np.isfinite(t)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise ValueError(f"times must be finite, got {float(t[k])!r} at index {k}")
         lo, up = self.lower(t), self.upper(t)
         for name, values in (("lower", lo), ("upper", up)):
             bad = ~np.isfinite(values)
@@ -154,12 +267,20 @@ class Corridor:
                     f"{name} bound of channel {i} is not finite at t={float(t[j])!r}: "
                     f"{float(values[i, j])!r}"
                 )
-        bad = lo >= up
+        position = np.maximum(np.abs(lo), np.abs(up))
+        smallest = RESOLVABLE_ULPS * np.spacing(position)
+        bad = ~(up - lo >= smallest)  # empty or unresolvable
         if np.any(bad):
-            i, j = np.argwhere(bad)[0]
+            j, i = np.argwhere(bad.T)[0]  # the earliest time, then the first channel
+            a, b, when = float(lo[i, j]), float(up[i, j]), f"channel {i} at t={float(t[j])!r}"
+            if a >= b:
+                raise ValueError(f"corridor is empty: lower >= upper in {when} (lower={a!r}, upper={b!r})")
             raise ValueError(
-                f"corridor is empty: lower >= upper in channel {i} at t={float(t[j])!r} "
-                f"(lower={float(lo[i, j])!r}, upper={float(up[i, j])!r})"
+                f"corridor is too narrow for double precision in {when}: width {b - a:.3g} at "
+                f"position {float(position[i, j]):.6g} (lower={a!r}, upper={b!r}); the smallest "
+                f"width resolvable there is {float(smallest[i, j]):.3g} ({RESOLVABLE_ULPS} ulps). "
+                f"Shift the output (measure y - offset with an offset near {(a + b) / 2:.6g}) or "
+                "widen the corridor"
             )
 
     def __repr__(self):

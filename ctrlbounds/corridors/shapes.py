@@ -6,15 +6,17 @@ Bound shapes (each a :class:`~ctrlbounds.corridors.bounds.Bound`):
   ``g(t) = (g0 - g_inf) e^{-k t} + g_inf`` (:func:`funnel`);
 - :func:`sinusoid` ``a sin(w t) + c`` (or cos), e.g. (2_11)
   ``g(t) = g0 sin(k t) + g0 + g_inf``;
-- :class:`~ctrlbounds.corridors.bounds.Piecewise` for C1 piecewise bounds
-  (Example 7).
+- :func:`piecewise` for piecewise bounds, C1 (Example 7) or with declared
+  kinks.
 
 Corridor builders (each returns a :class:`~ctrlbounds.corridors.corridor.Corridor`):
 
 - :func:`scaled_corridor` ``r_low g(t) < y < r_up g(t)`` from one function g
   (Examples 1, 2), turned around where ``g(t) < 0``;
 - :func:`initial_margin` adds ``+/- g6 e^{-k0 t}`` to any corridor (5_12);
-- :func:`corridor_5_11` the two-channel corridor of Example 6, (5_11).
+- :func:`corridor_5_11` the two-channel corridor of Example 6, (5_11);
+- :func:`~ctrlbounds.corridors.reference.reference_corridor` (in its own
+  module) a corridor around a reference signal.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 
 from .._validation import as_finite_scalar, as_positive
 from .bounds import Bound, Piecewise, SignSwitched, as_bound
-from .corridor import DEFAULT_CHECK_TIMES, Corridor
+from .corridor import Corridor, as_check_times
 
 __all__ = [
     "exp_decay",
@@ -125,7 +127,7 @@ def exp_decay(amplitude, rate, offset=0.0):
 
 
 def funnel(g0, g_inf, rate):
-    """Exponential funnel (2_9): ``g(t) = (g0 - g_inf) exp(-rate t) + g_inf``.
+    """Exponential funnel (2_9), ``(g0 - g_inf) e^{-rate t} + g_inf``.
 
     Examples
     --------
@@ -140,7 +142,7 @@ def funnel(g0, g_inf, rate):
 
 
 def sinusoid(amplitude, frequency, offset=0.0, *, cos=False):
-    """Bound ``g(t) = amplitude * sin(frequency t) + offset`` (or ``cos``).
+    """Bound ``amplitude * sin(frequency t) + offset`` (or ``cos``).
 
     The corridor function (2_11) is ``sinusoid(g0, k, g0 + g_inf)``.
     """
@@ -152,12 +154,51 @@ def sinusoid(amplitude, frequency, offset=0.0, *, cos=False):
     )
 
 
-def piecewise(pieces, breaks, **kwargs):
-    """C1 piecewise bound; see :class:`~ctrlbounds.corridors.bounds.Piecewise`."""
-    return Piecewise(pieces, breaks, **kwargs)
+def piecewise(pieces, breaks, *, kinks=False, rtol=1e-9):
+    """Piecewise bound, C1 except at declared kinks.
+
+    ``pieces[j]`` holds on ``[breaks[j-1], breaks[j])``; every join must be
+    continuous, and C1 unless declared a kink.  Declared kinks are the
+    bound's :meth:`~ctrlbounds.corridors.bounds.Bound.breakpoints`, where the
+    simulator restarts its integrator.
+
+    Parameters
+    ----------
+    pieces : sequence of Bound, callables or numbers
+        ``len(breaks) + 1`` pieces.
+    breaks : sequence of float
+        Strictly increasing switching times.
+    kinks : bool or sequence of float
+        Joins allowed to be continuous but not C1: ``False`` (default:
+        none), ``True`` (all) or a list of breaks.
+    rtol : float
+        Relative tolerance of the join checks, ``rtol * (1 + |g|)``.
+
+    Returns
+    -------
+    Piecewise
+
+    Raises
+    ------
+    ValueError
+        If the value jumps at a join, the derivative jumps at a join not
+        declared a kink, a declared kink is not a break, or the pieces and
+        breaks do not match.
+
+    Examples
+    --------
+    Example 7's upper bound (a C1 join), and a saturated ramp (a kink):
+
+    >>> import numpy as np, ctrlbounds as cb
+    >>> upper = cb.piecewise([cb.sinusoid(2, 1, 0.2, cos=True), 2.2], [2 * np.pi])
+    >>> ramp = cb.piecewise([lambda t: 1.0 + t, 3.0], [2.0], kinks=[2.0])
+    >>> ramp.value([1.0, 5.0]), ramp.breakpoints(0.0, 10.0)
+    (array([[2., 3.]]), array([2.]))
+    """
+    return Piecewise(pieces, breaks, kinks=kinks, rtol=rtol)
 
 
-def scaled_corridor(g, r_low, r_up, **kwargs):
+def scaled_corridor(g, r_low, r_up, *, check_times=None):
     """Corridor ``r_low g(t) < y < r_up g(t)`` of Examples 1 and 2.
 
     Where ``g(t) < 0`` the inequalities turn around, ``r_up g < y < r_low g``,
@@ -172,8 +213,8 @@ def scaled_corridor(g, r_low, r_up, **kwargs):
         ``r_low < r_up``.  Example 1 with its constant ``r`` is
         ``scaled_corridor(g, r - 1, r + 1)``; Example 2 uses
         ``0 < r_low < r_up``.
-    **kwargs
-        Passed to :class:`Corridor` (``check_times``).
+    check_times : array_like, optional
+        As in :class:`Corridor`; also where a sign change of ``g`` is looked for.
     """
     r_low = as_finite_scalar("r_low", r_low)
     r_up = as_finite_scalar("r_up", r_up)
@@ -182,8 +223,7 @@ def scaled_corridor(g, r_low, r_up, **kwargs):
     g = as_bound(g, name="g")
     # A sign change between two check times pinches the corridor shut at a time
     # the corridor's own check (lower < upper at the check times) never sees.
-    times = kwargs.get("check_times")
-    times = DEFAULT_CHECK_TIMES if times is None else np.asarray(times, dtype=float).reshape(-1)
+    times = as_check_times(check_times)
     values = g.value(times)
     flips = np.flatnonzero(np.any(values[:, :-1] * values[:, 1:] < 0, axis=0))
     if flips.size:
@@ -192,11 +232,12 @@ def scaled_corridor(g, r_low, r_up, **kwargs):
             f"g changes sign between t={float(times[j])!r} and t={float(times[j + 1])!r}: "
             "the corridor r_low g < y < r_up g pinches shut where g = 0"
         )
-    return Corridor(SignSwitched(g, r_low, r_up), SignSwitched(g, r_up, r_low), **kwargs)
+    return Corridor(SignSwitched(g, r_low, r_up), SignSwitched(g, r_up, r_low),
+                    check_times=times)
 
 
-def initial_margin(corridor, g6, k0, **kwargs):
-    """Widen a corridor at the start by ``+/- g6 exp(-k0 t)``, eq. (5_12).
+def initial_margin(corridor, g6, k0, *, check_times=None):
+    """Widen a corridor by ``+/- g6 e^{-k0 t}``, eq. (5_12).
 
     Use it when ``y(0)`` is uncertain: the corridor is wider by ``g6`` at
     ``t = 0`` on both sides, and the extra room decays at rate ``k0``.
@@ -207,10 +248,10 @@ def initial_margin(corridor, g6, k0, **kwargs):
     k0 = as_positive("k0", k0, strict=False)
     extra = exp_decay(g6, k0)
     lower, upper = corridor.bounds
-    return Corridor(lower - extra, upper + extra, **kwargs)
+    return Corridor(lower - extra, upper + extra, check_times=check_times)
 
 
-def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, **kwargs):
+def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, check_times=None):
     """The two-channel corridor (5_11) of Example 6.
 
     ``upper_1 = (g0 - g1) e^{-kt} + g1``, ``upper_2 = (g0 - g2) cos(kt) + g4``,
@@ -227,4 +268,4 @@ def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, **kwar
     k = as_positive("k", k, strict=False)
     upper = [exp_decay(g0 - g1, k, g1), sinusoid(g0 - g2, k, g4, cos=True)]
     lower = [exp_decay(g0 - g2, k, g3), sinusoid(1.0, k, g5, cos=True)]
-    return Corridor(lower, upper, **kwargs)
+    return Corridor(lower, upper, check_times=check_times)
