@@ -21,11 +21,13 @@ Layers (lower ones never import higher ones):
 from .corridors import (
     Bound,
     Corridor,
+    FunctionBound,
     corridor_5_11,
     exp_decay,
     funnel,
     initial_margin,
     piecewise,
+    reference_corridor,
     scaled_corridor,
     sinusoid,
 )
@@ -67,11 +69,13 @@ __version__ = "0.1.0"
 __all__ = [
     "Bound",
     "Corridor",
+    "FunctionBound",
     "corridor_5_11",
     "exp_decay",
     "funnel",
     "initial_margin",
     "piecewise",
+    "reference_corridor",
     "scaled_corridor",
     "sinusoid",
     "ConditionsReport",

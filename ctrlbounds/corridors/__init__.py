@@ -1,7 +1,17 @@
 """Corridors (2_20) and their C1 bounds: the first half of the paper's section 3."""
 
-from .bounds import Bound, Constant, FunctionBound, Piecewise, SignSwitched, Stacked, as_bound
+from .bounds import (
+    Bound,
+    Constant,
+    FunctionBound,
+    Interpolated,
+    Piecewise,
+    SignSwitched,
+    Stacked,
+    as_bound,
+)
 from .corridor import Corridor
+from .reference import reference_corridor
 from .shapes import (
     corridor_5_11,
     exp_decay,
@@ -16,6 +26,7 @@ __all__ = [
     "Bound",
     "Constant",
     "FunctionBound",
+    "Interpolated",
     "Piecewise",
     "SignSwitched",
     "Stacked",
@@ -26,6 +37,7 @@ __all__ = [
     "funnel",
     "initial_margin",
     "piecewise",
+    "reference_corridor",
     "scaled_corridor",
     "sinusoid",
 ]
