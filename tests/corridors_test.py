@@ -6,10 +6,15 @@ with a central finite difference, and every bad input with the part of its
 error message that tells the user what to fix.
 """
 
+import doctest
+import importlib
+import inspect
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ctrlbounds as cb
 
@@ -449,3 +454,241 @@ def test_initial_margin_needs_a_corridor():
 def test_bound_times_a_non_number():
     with pytest.raises(TypeError):
         cb.funnel(1.0, 0.5, 1.0) * "2"
+
+
+# -- breakpoints (kinks) of bounds and corridors -------------------------------------------
+
+
+def ramp_to(level, at, offset=0.0):
+    """``offset + min(t, at) * level / at``: a kink at ``at``."""
+    return cb.piecewise([cb.FunctionBound(lambda t: offset + level * t / at,
+                                          lambda t: level / at + 0 * t), offset + level], [at],
+                        kinks=True)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_smooth_shapes_have_no_breakpoints(name):
+    cuts = SHAPES[name][0].breakpoints(-10.0, 100.0)
+    assert cuts.shape == (0,) and not cuts.flags.writeable
+
+
+@pytest.mark.parametrize("t0, t1, message", [
+    (2.0, 1.0, r"^breakpoints\(\) needs t0 <= t1, got t0=2\.0, t1=1\.0$"),
+    (np.nan, 1.0, r"^t0 must be finite, got t0=nan$"),
+    (0.0, np.inf, r"^t1 must be finite, got t1=inf$"),
+])
+@pytest.mark.parametrize("bound", [cb.funnel(2.0, 1.0, 0.5), ramp_to(1.0, 2.0),
+                                   cb.FunctionBound(np.sin, kinks=[1.0])], ids=["smooth", "piecewise", "user"])
+def test_breakpoints_bad_interval(bound, t0, t1, message):
+    with pytest.raises(ValueError, match=message):
+        bound.breakpoints(t0, t1)
+
+
+def test_breakpoints_are_in_the_open_interval_and_read_only():
+    g = cb.FunctionBound(lambda t: np.abs(np.sin(t)), kinks=[0.0, np.pi, 2 * np.pi])
+    np.testing.assert_array_equal(g.breakpoints(0.0, 2 * np.pi), [np.pi])
+    np.testing.assert_array_equal(g.breakpoints(-1.0, 7.0), [0.0, np.pi, 2 * np.pi])
+    np.testing.assert_array_equal(g.breakpoints(1.0, 1.0), [])
+    assert not g.breakpoints(-1.0, 7.0).flags.writeable
+
+
+def test_composites_report_the_union_of_their_parts_breakpoints():
+    a, b = ramp_to(1.0, 2.0), cb.FunctionBound(lambda t: np.abs(t - 3.0) + 5, kinks=[3.0, 2.0])
+    for composite in (a + b, a - b, 2.0 * b - a, b + 1.0):
+        np.testing.assert_array_equal(composite.breakpoints(0.0, 10.0), [2.0, 3.0])
+    np.testing.assert_array_equal((-(a + cb.funnel(1, 0, 1))).breakpoints(0.0, 10.0), [2.0])
+    stacked = cb.corridors.Stacked([a, b, cb.funnel(1.0, 0.5, 1.0)])
+    np.testing.assert_array_equal(stacked.breakpoints(0.0, 10.0), [2.0, 3.0])
+    switched = cb.corridors.SignSwitched(b, 0.5, 2.0)
+    np.testing.assert_array_equal(switched.breakpoints(2.5, 10.0), [3.0])
+
+
+def test_piecewise_reports_its_pieces_breakpoints_only_where_they_hold():
+    inner = cb.FunctionBound(lambda t: 2.0 + np.abs(t - 1.0) + np.abs(t - 5.0), kinks=[1.0, 5.0])
+    g = cb.piecewise([inner, lambda t: 2.0 + np.abs(t - 1.0) + 5.0 - t], [3.0])  # C1 join at 3
+    np.testing.assert_array_equal(g.breakpoints(0.0, 10.0), [1.0])  # 5.0 is past the piece's end
+    np.testing.assert_array_equal(g.breakpoints(1.0, 10.0), [])
+
+
+def test_corridor_breakpoints_are_the_union_over_bounds_and_channels():
+    lower = [ramp_to(-1.0, 2.0), cb.FunctionBound(lambda t: -np.abs(t - 4.0) - 1, kinks=[4.0])]
+    upper = [cb.funnel(2.0, 1.0, 0.5), ramp_to(3.0, 2.0, offset=1.0) + 1.0]
+    band = cb.Corridor(lower, upper)
+    np.testing.assert_array_equal(band.breakpoints(0.0, 10.0), [2.0, 4.0])
+    np.testing.assert_array_equal(band.breakpoints(2.0, 4.0), [])
+    assert not band.breakpoints(0.0, 10.0).flags.writeable
+    np.testing.assert_array_equal(make_band(2).breakpoints(0.0, 10.0), [])
+
+
+@settings(max_examples=60, deadline=None)
+@given(kinks=st.lists(st.lists(st.floats(-5.0, 25.0), max_size=4), min_size=1, max_size=4),
+       t0=st.floats(-10.0, 10.0), span=st.floats(0.0, 20.0))
+def test_breakpoints_of_sums_and_stacks_property(kinks, t0, span):
+    parts = [cb.FunctionBound(lambda t: 0 * t, kinks=k) for k in kinks]
+    t1 = t0 + span
+    want = np.unique([k for ks in kinks for k in ks if t0 < k < t1])
+    for composite in (sum(parts[1:], parts[0]), cb.corridors.Stacked(parts)):
+        got = composite.breakpoints(t0, t1)
+        np.testing.assert_array_equal(got, want)
+        assert np.all(np.diff(got) > 0)
+
+
+# -- piecewise bounds with declared kinks ---------------------------------------------------
+
+
+@pytest.mark.parametrize("kinks", [True, [1.0], (1.0,), np.array([1.0])])
+def test_piecewise_accepts_declared_kinks(kinks):
+    g = cb.piecewise([cb.FunctionBound(lambda t: 2.0 - t, lambda t: -1.0 + 0 * t), 1.0], [1.0], kinks=kinks)
+    np.testing.assert_array_equal(g.breakpoints(0.0, 5.0), [1.0])
+    t = np.array([0.5, 1.0 - 1e-12, 1.0, 1.5])
+    np.testing.assert_allclose(g.value(t)[0], [1.5, 1.0 + 1e-12, 1.0, 1.0], rtol=1e-15, atol=1e-15)
+    np.testing.assert_array_equal(g.derivative(t)[0], [-1.0, -1.0, 0.0, 0.0])  # right-sided at the kink
+    value, slope = g.compile()(1.0)
+    assert value == (1.0,) and slope == (0.0,)
+
+
+def test_piecewise_kinks_only_at_the_declared_breaks():
+    pieces = [cb.FunctionBound(lambda t: t, lambda t: 1.0 + 0 * t), 1.0, lambda t: t - 1.0]
+    g = cb.piecewise(pieces, [1.0, 2.0], kinks=[1.0, 2.0])
+    np.testing.assert_array_equal(g.breakpoints(0.0, 5.0), [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^Piecewise bound is not C1 at t=2\.0: the derivative jumps "
+                                         r"from 0\.0 to (1\.0|0\.9999)\d*; declare the join a kink \(kinks=\[2\.0\] "
+                                         r"or kinks=True\) if it is one$"):
+        cb.piecewise(pieces, [1.0, 2.0], kinks=[1.0])
+
+
+@pytest.mark.parametrize("kinks, error, message", [
+    ([1.5], ValueError, r"^kinks must be among the breaks \[1\.0\], got 1\.5; pass kinks=True"),
+    ([np.nan], ValueError, r"^kinks must be finite, got kinks=\[nan\]$"),
+    ([[1.0]], ValueError, r"^kinks must be a 1-D sequence of times"),
+    ("1.0", TypeError, r"^kinks must be a sequence of times, got '1\.0'$"),
+    (lambda t: t, TypeError, r"^kinks must be a sequence of times, got <function"),
+])
+def test_piecewise_bad_kinks(kinks, error, message):
+    with pytest.raises(error, match=message):
+        cb.piecewise([cb.FunctionBound(lambda t: 2.0 - t), 1.0], [1.0], kinks=kinks)
+
+
+def test_a_declared_kink_must_still_be_continuous():
+    with pytest.raises(ValueError, match=r"^Piecewise bound jumps at the declared kink t=1\.0: the value "
+                                         r"jumps from 1\.0 to 2\.0; a kink must be continuous$"):
+        cb.piecewise([1.0, 2.0], [1.0], kinks=True)
+
+
+# -- FunctionBound: declared kinks and the central difference --------------------------------
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e3, 1e6])
+def test_function_bound_difference_is_one_sided_near_a_kink(offset):
+    g = cb.FunctionBound(lambda t: offset + 2.0 * np.abs(t - 3.0) + np.sin(t), kinks=[3.0])
+    t = np.array([1.0, 3.0 - 1e-5, 3.0 - 1e-9, 3.0, 3.0 + 1e-9, 3.0 + 1e-5, 5.0])
+    exact = np.where(t < 3.0, -2.0, 2.0) + np.cos(t)
+    atol = 1e-8 + 8 * np.finfo(float).eps * (offset + 10) / (np.finfo(float).eps ** (1 / 3) * 3)
+    np.testing.assert_allclose(g.derivative(t)[0], exact, atol=atol)
+    # without the declaration the difference straddles the kink: the average, 0 + cos(3)
+    assert abs(cb.FunctionBound(lambda t: 2.0 * np.abs(t - 3.0)).derivative(3.0)[0]) < 1e-6
+
+
+def test_user_function_bound_is_exported():
+    assert cb.FunctionBound is cb.corridors.bounds.FunctionBound
+    assert {"FunctionBound", "reference_corridor"} <= set(cb.__all__)
+    band = cb.Corridor(cb.FunctionBound(lambda t: -1 - np.abs(t - 1), kinks=[1.0]), 1.0)
+    np.testing.assert_array_equal(band.breakpoints(0.0, 2.0), [1.0])
+
+
+# -- check_times and resolvable widths (issue 11) ---------------------------------------------
+
+
+BUILDERS = {
+    "Corridor": lambda times: cb.Corridor(0.0, 1.0, check_times=times),
+    "scaled_corridor": lambda times: cb.scaled_corridor(1.0, 0.5, 1.0, check_times=times),
+    "initial_margin": lambda times: cb.initial_margin(cb.Corridor(0, 1), 0.5, 1.0, check_times=times),
+    "corridor_5_11": lambda times: cb.corridor_5_11(2.01, check_times=times),
+    "reference_corridor": lambda times: cb.reference_corridor(np.sin, 0.5, check_times=times),
+}
+
+
+@pytest.mark.parametrize("builder", list(BUILDERS))
+@pytest.mark.parametrize("times, error, message", [
+    ([], ValueError, r"^check_times must be a non-empty 1-D array of times, got shape \(0,\); pass e\.g\."),
+    (np.zeros((0, 3)), ValueError, r"^check_times must be a non-empty 1-D array of times, got shape \(0, 3\)"),
+    ([[0.0, 1.0]], ValueError, r"^check_times must be a non-empty 1-D array of times, got shape \(1, 2\)"),
+    (2.0, ValueError, r"^check_times must be a non-empty 1-D array of times, got shape \(\)"),
+    ([0.0, np.nan], ValueError, r"^check_times must be finite, got check_times\[1\]=nan$"),
+    ([np.inf], ValueError, r"^check_times must be finite, got check_times\[0\]=inf$"),
+    (["a"], TypeError, r"^check_times must be a 1-D array of times, got \['a'\]$"),
+])
+def test_bad_check_times_are_refused(builder, times, error, message):
+    with pytest.raises(error, match=message):
+        BUILDERS[builder](times)
+
+
+@pytest.mark.parametrize("builder", list(BUILDERS))
+def test_one_check_time_is_enough(builder):
+    BUILDERS[builder]([0.0])
+
+
+@pytest.mark.parametrize("position", [1.0, 1e3, 1e6, -1e9, 1e15])
+def test_unresolvable_corridor_is_refused_at_construction(position):
+    ulp = np.spacing(abs(position))
+    cb.Corridor(position, position + 20 * ulp)  # 20 ulps: fine
+    with pytest.raises(ValueError, match=r"^corridor is too narrow for double precision in channel 0 at "
+                                         r"t=0\.0: width \S+ at position \S+ \(lower=\S+, upper=\S+\); "
+                                         r"the smallest width resolvable there is \S+ \(16 ulps\)\. Shift the "
+                                         r"output \(measure y - offset with an offset near \S+\) or widen"):
+        cb.Corridor(position, position + 8 * ulp)
+
+
+def test_check_names_channel_time_and_values_of_an_unresolvable_width():
+    band = cb.Corridor([0.0, 1e6], [1.0, lambda t: 1e6 + 1e-3 * np.exp(-t)], check_times=[0.0, 1.0])
+    band.check(np.linspace(0.0, 10.0, 11))
+    with pytest.raises(ValueError, match=r"^corridor is too narrow for double precision in channel 1 at "
+                                         r"t=14\.0: width 8\.15e-10 at position 1e\+06 \(lower=1000000\.0, "
+                                         r"upper=1000000\.0000000\d*\); the smallest width resolvable there "
+                                         r"is 1\.86e-09"):
+        band.check(np.arange(0.0, 40.0))
+
+
+def test_check_is_vectorized_over_any_grid_and_names_the_empty_channel():
+    band = cb.Corridor([0.0, lambda t: t - 3], [1.0, 2.0], check_times=[0.0])
+    band.check(np.linspace(0.0, 4.0, 9).reshape(3, 3))
+    band.check([])
+    with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 1 at t=5\.0 "
+                                         r"\(lower=2\.0, upper=2\.0\)$"):
+        band.check(np.arange(0.0, 10.0, 0.5))
+    with pytest.raises(ValueError, match=r"^times must be finite, got nan at index 2$"):
+        band.check([0.0, 1.0, np.nan])
+
+
+# -- docstrings ---------------------------------------------------------------------------------
+
+
+CORRIDOR_MODULES = ["bounds", "corridor", "checks", "reference", "shapes"]
+
+
+@pytest.mark.parametrize("module", CORRIDOR_MODULES)
+def test_docstring_examples_run(module):
+    mod = importlib.import_module(f"ctrlbounds.corridors.{module}")
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0 and (result.attempted > 0 or module == "checks")
+
+
+def public_docstrings():
+    for module in CORRIDOR_MODULES:
+        mod = importlib.import_module(f"ctrlbounds.corridors.{module}")
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if not callable(obj):
+                continue
+            yield f"{module}.{name}", obj
+            if inspect.isclass(obj):
+                for attr, member in vars(obj).items():
+                    if not attr.startswith("_") and (inspect.isfunction(member) or isinstance(member, property)):
+                        if inspect.getdoc(member):
+                            yield f"{module}.{name}.{attr}", member
+
+
+@pytest.mark.parametrize("name, obj", list(public_docstrings()), ids=lambda x: x if isinstance(x, str) else "")
+def test_public_docstring_summary_lines(name, obj):
+    summary = inspect.getdoc(obj).splitlines()[0]
+    assert len(summary) < 64, f"{name}: {summary!r} has {len(summary)} characters"
