@@ -105,8 +105,8 @@ def test_a_corridor_that_closes_after_its_check_times_is_refused():
 @pytest.mark.timeout(30)
 def test_a_corridor_that_closes_between_output_times_is_refused():
     """Lower touches upper only inside (1.0, 1.1): found at the run's end, not taken for an exit."""
-    band = cb.Corridor(lambda t: 1.5 - 40 * (np.asarray(t) - 1.05) ** 2 - 0.6, 1.0,
-                       dlower=lambda t: -80 * (np.asarray(t) - 1.05), check_times=[0.0])
+    band = cb.Corridor(lambda t: 1.1 - 400 * (np.asarray(t) - 1.05) ** 2, 1.0,
+                       dlower=lambda t: -800 * (np.asarray(t) - 1.05), check_times=[0.0])
     clsys = cb.closed_loop(cb.linear_plant([[-1.0]], [[1.0]], [[1.0]]), cb.eps_transform(band),
                            cb.state_feedback([[-1.0]], [[1.0]], [[1.0]], K=1.0))
     with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 0 at t=1\.0"):
