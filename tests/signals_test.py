@@ -1,14 +1,19 @@
 """Tests of ctrlbounds.simulation.signals."""
 
+import doctest
+import warnings
+
 import numpy as np
 import pytest
 
+from ctrlbounds.simulation import signals
 from ctrlbounds.simulation.signals import (
-    Constant,
+    ConstantSignal,
     FunctionSignal,
     MapSignal,
     PiecewiseConstant,
     Signal,
+    SumSignal,
     as_signal,
     band_limited_white_noise,
     saturate,
@@ -181,7 +186,7 @@ def test_noise_unknown_keyword():
         band_limited_white_noise(0.1, 0.1, 1.0, sed=1)
 
 
-# --- FunctionSignal, MapSignal, Constant ---------------------------------------
+# --- FunctionSignal, MapSignal, ConstantSignal--------------------------------------
 
 
 def test_function_signal_shapes_and_size_inference():
@@ -192,16 +197,28 @@ def test_function_signal_shapes_and_size_inference():
     assert s.breakpoints(0.0, 10.0).size == 0
     scalar = FunctionSignal(lambda t: np.sin(3 * t))
     assert scalar.size == 1 and scalar(np.zeros(3)).shape == (1, 3)
-    constant = FunctionSignal(lambda t: 2.0, size=3)
-    np.testing.assert_array_equal(constant(1.0), [2.0, 2.0, 2.0])
+    constant = FunctionSignal(lambda t: 2.0)  # a scalar on an array: a constant
+    np.testing.assert_array_equal(constant(np.zeros(3)), [[2.0, 2.0, 2.0]])
+    vector = FunctionSignal(lambda t: [2.0, 3.0, 4.0])  # not vectorized: pointwise
+    assert vector.size == 3
+    np.testing.assert_array_equal(vector(np.zeros(2)), [[2.0, 2.0], [3.0, 3.0], [4.0, 4.0]])
+
+
+def test_function_signal_array_only_callable():
+    """A callable that needs an array (``t.size``) is called with 1-element arrays."""
+    s = FunctionSignal(lambda t: np.ones((2, t.size)) * t, size=2)
+    np.testing.assert_array_equal(s(np.array([1.0, 2.0])), [[1.0, 2.0], [1.0, 2.0]])
+    np.testing.assert_array_equal(s.on_segment(0.0, 5.0)(3.0), [3.0, 3.0])
 
 
 def test_function_signal_bad_output():
-    s = FunctionSignal(lambda t: np.ones((2, t.size)), size=3)
-    with pytest.raises(ValueError, match=r"^func must return an array of shape \(3, 1\)"):
-        s(0.0)
+    match = (r"^f must return shape \(3,\) at a time t, one value per channel \(size=3\), "
+             r"got shape \(2, 1\) at t=0\.0$")
+    with pytest.raises(ValueError, match=match):
+        FunctionSignal(lambda t: np.ones((2, t.size)), size=3)
     nan = FunctionSignal(lambda t: np.where(t > 1, np.nan, t))
-    with pytest.raises(ValueError, match=r"^func returned a non-finite value at t=2\.0"):
+    match = r"^f returned the non-finite value f\[0\]=nan at t=2\.0$"
+    with pytest.raises(ValueError, match=match):
         nan(np.array([0.0, 2.0]))
     with pytest.raises(TypeError, match="^func must be callable"):
         FunctionSignal(3.0)
@@ -220,14 +237,18 @@ def test_map_signal_example_5_disturbance():
 
 def test_map_signal_explicit_size_and_bad_base():
     d = PiecewiseConstant([1.0, 2.0], [0.0, 1.0])  # undefined at t = 0
-    s = MapSignal(lambda t, b: np.vstack([b[0], -b[0]]), d, size=2)
+    s = MapSignal(lambda t, b: np.vstack([b[0], -b[0]]), d, size=2, t0=1.0)
     np.testing.assert_array_equal(s(1.5), [0.0, -0.0])
+    match = (r"^the base of f is not defined at t0=0\.0 \(t=0\.0 is before the first hold "
+             r"time times\[0\]=1\.0\); pass t0=, a time where it is \(the start time\)$")
+    with pytest.raises(ValueError, match=match):
+        MapSignal(lambda t, b: b, d, size=1)
     with pytest.raises(TypeError, match="^base must be a Signal"):
         MapSignal(lambda t, b: b, lambda t: t)
 
 
 def test_constant():
-    c = Constant([1.0, 2.0])
+    c = ConstantSignal([1.0, 2.0])
     assert c.size == 2
     np.testing.assert_array_equal(c(np.array([0.0, 5.0])), [[1.0, 1.0], [2.0, 2.0]])
     assert c.breakpoints(-1.0, 1.0).size == 0
@@ -235,7 +256,7 @@ def test_constant():
 
 def test_breakpoints_bad_interval():
     with pytest.raises(ValueError, match=r"^breakpoints\(\) needs t0 <= t1"):
-        Constant([1.0]).breakpoints(2.0, 1.0)
+        ConstantSignal([1.0]).breakpoints(2.0, 1.0)
 
 
 def test_signal_is_abstract():
@@ -286,3 +307,43 @@ def test_as_signal_errors(hold):
         as_signal(object(), 1)
     with pytest.raises(TypeError, match="^size must be a non-negative integer"):
         as_signal(None, 1.5)
+
+
+def test_as_signal_callable_is_checked_at_t0():
+    """A plain callable is evaluated once at the start time; a Signal is passed as is."""
+    match = r"^f returned the non-finite value f\[0\]=nan at t=0\.0$"
+    with pytest.raises(ValueError, match=match):
+        as_signal(lambda t: np.where(t < 1.0, np.nan, 1.0), 1)
+    s = as_signal(lambda t: np.where(t < 1.0, np.nan, 1.0), 1, t0=1.0)
+    np.testing.assert_array_equal(s(2.0), [1.0])
+    step = FunctionSignal(lambda t: np.where(t >= 1.0, 1.0, 0.0), breakpoints=[1.0])
+    assert as_signal(step, 1) is step
+
+
+def test_as_signal_refuses_complex_constants():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning: the imaginary part is not dropped
+        with pytest.raises(TypeError, match=r"^f must be real, got complex values .*1\+2j"):
+            as_signal(np.complex128(1 + 2j), 1)
+        with pytest.raises(TypeError, match=r"^value must be real, got complex values"):
+            ConstantSignal(np.array([1.0 + 0j]))
+        with pytest.raises(TypeError, match=r"^values must be real, got complex values"):
+            PiecewiseConstant([0.0, 1.0], np.array([1.0, 1j]))
+
+
+# --- exports and docstrings ----------------------------------------------------------
+
+
+def test_docstring_examples_run():
+    failed, attempted = doctest.testmod(signals, optionflags=doctest.ELLIPSIS)[:2]
+    assert attempted > 20 and failed == 0
+
+
+@pytest.mark.parametrize(
+    "obj",
+    [signals, Signal, Signal.on_segment, ConstantSignal, PiecewiseConstant, PiecewiseConstant.map,
+     FunctionSignal, MapSignal, SumSignal, as_signal],
+)
+def test_docstring_summary_lines_are_short(obj):
+    summary = obj.__doc__.strip().splitlines()[0]
+    assert len(summary) < 64, summary

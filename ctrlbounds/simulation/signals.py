@@ -2,19 +2,39 @@
 
 A :class:`Signal` maps time to a vector of ``size`` values and tells the
 integrator where it jumps (:meth:`Signal.breakpoints`), so that a
-zero-order-held noise is integrated segment by segment instead of being
-smeared by an adaptive step across its jumps.
+zero-order-held noise, a step or a short pulse is integrated segment by
+segment instead of being smeared (or stepped over) by an adaptive step.
 
 Variants:
 
-* :class:`Constant` -- a constant vector (no breakpoints);
+* :class:`ConstantSignal` -- a constant vector (no breakpoints); exported at
+  the top level as ``cb.ConstantSignal`` (``cb.corridors.Constant`` is a
+  constant *bound*);
 * :class:`PiecewiseConstant` -- a zero-order hold of samples (right-continuous);
-* :class:`FunctionSignal` -- a smooth vectorized callable ``f(t)``;
+* :class:`FunctionSignal` -- a user callable ``f(t)``, smooth between the
+  breakpoints the user declares (steps, pulse edges, kinks);
 * :class:`MapSignal` -- ``g(t, b(t))`` of a base signal ``b``, keeping the
-  breakpoints of ``b`` (e.g. the saturated noise of the paper's Example 5).
+  breakpoints of ``b`` (e.g. the saturated noise of the paper's Example 5);
+* :class:`SumSignal` -- ``s1 + s2``, with the union of the breakpoints.
 
 Factories and helpers: :func:`band_limited_white_noise` (Simulink's block of
 the same name), :func:`saturate` and :func:`as_signal`.
+
+Notes
+-----
+Signals are right-continuous: at a breakpoint a signal has its value after
+the jump (as a zero-order hold does).  :meth:`Signal.on_segment` binds the
+signal to one integration segment ``[a, b]`` (no breakpoint inside): there
+it evaluates the branch of the open interval ``(a, b)``, extended by
+continuity to the ends, so the value at ``b`` is the *left* limit and a
+jump at ``b`` never leaks into the segment.
+
+User callables are checked when the signal is built: they are evaluated
+once at ``t0`` (default 0) and a wrong shape, complex, non-numeric or
+non-finite output is refused there with a message naming the signal and
+the time.  Every later evaluation checks the values again (a ``ValueError``
+naming the signal, the time and the value), cheaply enough for a
+right-hand side.
 
 Examples
 --------
@@ -31,14 +51,23 @@ noise of power 0.1 and sample time 0.1:
 ((1,), (1, 7))
 >>> f.breakpoints(0.0, 0.35)
 array([0.1, 0.2, 0.3])
+
+A rectangular pulse of height 2 on ``[1, 1.01)``, shorter than the output
+step of most simulations, with its edges declared as breakpoints:
+
+>>> pulse = FunctionSignal(lambda t: 2.0 if 1.0 <= t < 1.01 else 0.0,
+...                        breakpoints=[1.0, 1.01], name="pulse")
+>>> (pulse + f).breakpoints(0.9, 1.15)
+array([1.  , 1.01, 1.1 ])
 """
 
 from __future__ import annotations
 
 import abc
+import math
 import numbers
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Callable
 
 import numpy as np
 
@@ -46,7 +75,7 @@ from .._validation import as_finite_scalar, as_positive, as_time_grid, as_vector
 
 __all__ = [
     "Signal",
-    "Constant",
+    "ConstantSignal",
     "PiecewiseConstant",
     "FunctionSignal",
     "MapSignal",
@@ -63,11 +92,32 @@ __all__ = [
 
 
 def _float_array(name, value):
-    """Convert to a float array, raising ``TypeError`` for non-numbers."""
+    """Convert to a float array; ``TypeError`` for non-numbers and complex numbers."""
     try:
-        return np.array(value, dtype=float)
+        arr = np.asarray(value)
+        arr = _real_objects(arr) if arr.dtype.kind == "O" else arr
+        if arr.dtype.kind in "SU":
+            arr = arr.astype(float)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of real numbers, got {value!r}") from exc
+    if arr.dtype.kind == "c":
+        raise TypeError(
+            f"{name} must be real, got complex values {value!r}; pass the real part "
+            "(or the modulus) explicitly"
+        )
+    if arr.dtype.kind not in "biuf":
+        raise TypeError(f"{name} must be an array of real numbers, got {value!r}")
+    return np.array(arr, dtype=float)
+
+
+def _real_objects(arr):
+    """An object array of real numbers (Fraction, ...) as floats; ``TypeError`` otherwise.
+
+    ``astype(float)`` would turn ``None`` into NaN.
+    """
+    if not all(isinstance(x, numbers.Real) for x in arr.flat):
+        raise TypeError("not an array of real numbers")
+    return arr.astype(float)
 
 
 def _require_finite(name, arr):
@@ -94,41 +144,12 @@ def _check_size(size):
     return int(size)
 
 
-def _shape_output(name, value, size, times):
-    """Check a callable's output and return it with shape ``(size, len(times))``.
-
-    Accepted outputs: ``(size, M)``, ``(M,)`` when ``size == 1`` and a scalar
-    (broadcast).  Non-finite values raise ``ValueError`` naming the time.
-    """
-    out = _float_array(f"the output of {name}", value)
-    m = times.size
-    if out.ndim == 0:
-        out = np.full((size, m), float(out))
-    elif out.ndim == 1 and size == 1 and out.shape == (m,):
-        out = out.reshape(1, m)
-    if out.shape != (size, m):
-        raise ValueError(
-            f"{name} must return an array of shape ({size}, {m}) for {m} times, "
-            f"got shape {out.shape}"
-        )
-    bad = ~np.isfinite(out)
-    if np.any(bad):
-        k = int(np.argwhere(bad)[0][1])
-        raise ValueError(f"{name} returned a non-finite value at t={float(times[k])!r}")
-    return out
-
-
-def _infer_size(name, func):
-    """Size of ``func``'s output, from one evaluation at ``t = 0``."""
-    out = _float_array(f"the output of {name}", func(np.zeros(1)))
-    if out.ndim == 0 or out.shape == (1,):
-        return 1
-    if out.ndim == 2 and out.shape[1] == 1:
-        return out.shape[0]
-    raise ValueError(
-        f"cannot infer the size of {name} from its output of shape {out.shape} "
-        "at t=[0.0]; pass size= explicitly"
-    )
+def _check_name(name):
+    if name is None:
+        return "f"
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"name must be a non-empty string, got name={name!r}")
+    return name
 
 
 def _inside(points, t0, t1):
@@ -142,6 +163,18 @@ def _inside(points, t0, t1):
     return points[lo:hi].copy()
 
 
+def _open_ends(t0, t1):
+    """``(lo, hi)``: the floats next to `t0` and `t1` inside ``[t0, t1]``.
+
+    Clipping ``t`` to ``[lo, hi]`` evaluates a right-continuous signal on
+    the open interval ``(t0, t1)`` (the left limit at `t1`).  A segment
+    with no float inside has the value at `t0`, as a hold has.
+    """
+    t0, t1 = float(t0), float(t1)
+    lo, hi = float(np.nextafter(t0, np.inf)), float(np.nextafter(t1, -np.inf))
+    return (lo, hi) if lo <= hi else (t0, t0)
+
+
 def _readonly(arr):
     arr.setflags(write=False)
     return arr
@@ -151,17 +184,220 @@ _NO_BREAKPOINTS = _readonly(np.empty(0))
 
 
 # ---------------------------------------------------------------------------
+# Checking what a user callable returns
+# ---------------------------------------------------------------------------
+
+
+def _where(times):
+    if times.size == 1:
+        return f"at t={float(times[0])!r}"
+    if times.size == 0:
+        return "on an empty array of times"
+    return f"on {times.size} times in [{float(times.min())!r}, {float(times.max())!r}]"
+
+
+def _shaped(name, out, times, size, point):
+    """`out` as ``(size, M)``; ``ValueError`` naming both shapes otherwise."""
+    m = times.size
+    if point:
+        if out.shape in ((size,), (size, 1)) or (size == 1 and out.ndim == 0):
+            return out.reshape(size, 1)
+        raise ValueError(
+            f"{name} must return shape ({size},) at a time t, one value per channel "
+            f"(size={size}), got shape {out.shape} {_where(times)}"
+        )
+    if out.shape == (size, m):
+        return out
+    if size == 1 and out.ndim == 0:  # a constant
+        return np.full((1, m), out)
+    if size == 1 and out.shape == (m,):
+        return out.reshape(1, m)
+    raise ValueError(
+        f"{name} must return shape ({size}, {m}) on an array of {m} times, one row per "
+        f"channel (size={size}), got shape {out.shape}"
+    )
+
+
+def _values(name, raw, times, size, *, point, error=ValueError):
+    """Check a user callable's output; return it as a ``(size, M)`` float array.
+
+    With `point`, `raw` is the value at the single time ``times[0]`` (shape
+    ``(size,)``, ``(size, 1)``, or ``()`` if ``size == 1``); otherwise on all
+    of `times` (``(size, M)``, or ``(M,)`` or ``()`` if ``size == 1``).
+    `error` is raised for complex or non-numeric output (``TypeError`` when
+    a signal is built, ``ValueError`` later); a wrong shape or a non-finite
+    value is a ``ValueError``.  The imaginary part is never dropped.
+    """
+    try:
+        out = np.asarray(raw)
+        out = _real_objects(out) if out.dtype.kind == "O" else out
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name} must return real numbers, got {raw!r} {_where(times)}") from exc
+    kind = out.dtype.kind
+    if kind not in "biufc":
+        raise error(
+            f"{name} must return real numbers, got {raw!r} of dtype {out.dtype} {_where(times)}"
+        )
+    out = _shaped(name, out, times, size, point)
+    if kind == "c":
+        cols = np.flatnonzero(np.any(out.imag != 0, axis=0))
+        k = int(cols[0]) if cols.size else 0
+        value = out[:, k].tolist() if size > 1 else complex(out[0, k])
+        raise error(
+            f"{name} returned the complex value {value!r} at t={float(times[k])!r}; a "
+            "disturbance must be real: return the real part (or the modulus) explicitly"
+        )
+    out = out.astype(float, copy=False)
+    bad = ~np.isfinite(out)
+    if np.any(bad):
+        i, k = (int(j) for j in np.argwhere(bad.T)[0][::-1])
+        raise ValueError(
+            f"{name} returned the non-finite value {name}[{i}]={float(out[i, k])!r} "
+            f"at t={float(times[k])!r}"
+        )
+    return out
+
+
+_F64 = np.dtype(float)
+
+
+def _checked(name, size, point):
+    """``point`` (float ``t`` -> raw output) with the run-time check of ``on_segment``.
+
+    The fast path (a finite float64 array of shape ``(size,)``, or a float
+    when ``size == 1``) costs a few attribute look-ups and one sum: a
+    non-finite entry makes the sum non-finite (a finite sum that overflows
+    is sorted out by the slow path).  Everything else goes through
+    :func:`_values`, which converts or raises ``ValueError``.
+    """
+    shape = (size,)
+    ndarray, float64, array, isfinite = np.ndarray, np.float64, np.array, math.isfinite
+
+    def slow(t, v):
+        return _values(name, v, array([float(t)]), size, point=True)[:, 0]
+
+    if size != 1:
+        def at(t):
+            v = point(t)
+            if (v.__class__ is ndarray and v.dtype is _F64 and v.shape == shape
+                    and isfinite(sum(v.tolist()))):
+                return v
+            return slow(t, v)
+
+        return at
+
+    def at(t):  # one channel: a float is fine too
+        v = point(t)
+        cls = v.__class__
+        if cls is ndarray:
+            if v.dtype is _F64 and v.shape == shape and isfinite(v.item()):
+                return v
+        elif (cls is float64 or cls is float) and isfinite(v):
+            return array((v,))
+        return slow(t, v)
+
+    return at
+
+
+def _probe(name, func, inputs, size, t0):
+    """Evaluate a user callable at `t0`: check it and choose how to call it.
+
+    ``inputs(times)`` gives the extra arguments on a 1-D time array (none
+    for :class:`FunctionSignal`, the base values for :class:`MapSignal`).
+    The callable is first called with a float time; if that raises, with a
+    1-element array.  It vectorizes if a call on the array ``[t0, t0 + 1]``
+    returns the right shape and the values of the calls one time at a time
+    (anything else, including an error at ``t0 + 1``, only means that
+    :meth:`Signal.sample` calls it pointwise).
+
+    Returns
+    -------
+    size : int
+    scalar_time : bool
+        Whether `func` takes a float time (the fast way to call it).
+    vectorized : bool
+        Whether :meth:`Signal.sample` may call it on a whole time array.
+    """
+    times = np.array([t0])
+    extra = inputs(times)
+    try:
+        raw, scalar_time = _call_at(func, True, times, extra, 0), True
+    except Exception as exc_float:  # noqa: BLE001 - the array call may work
+        try:
+            raw, scalar_time = _call_at(func, False, times, extra, 0), False
+        except Exception as exc_array:  # noqa: BLE001 - reported with both causes
+            raise TypeError(
+                f"{name} could not be evaluated at t={t0!r}: {name}({t0!r}) raised "
+                f"{exc_float!r} and {name}(array([{t0!r}])) raised {exc_array!r}; {name} "
+                "must take a float time (or a 1-D array of times); if it is not defined "
+                f"at t={t0!r}, pass t0= (the start time)"
+            ) from exc_float
+    if size is None:
+        size = _inferred_size(name, raw, t0)
+    first = _values(name, raw, times, size, point=True, error=TypeError)
+    pair = np.array([t0, t0 + 1.0])
+    try:
+        extra = inputs(pair)
+        second = _values(name, _call_at(func, scalar_time, pair, extra, 1), pair[1:], size,
+                         point=True)
+        values = _values(name, func(pair, *extra), pair, size, point=False)
+        expected = np.hstack([first, second])
+        scale = 1e-14 * max(1.0, float(np.max(np.abs(expected), initial=0.0)))
+        vectorized = bool(np.allclose(values, expected, rtol=1e-9, atol=scale))
+    except Exception:  # noqa: BLE001 - not vectorized: sample() calls it pointwise
+        vectorized = False
+    return size, scalar_time, vectorized
+
+
+def _call_at(func, scalar_time, times, extra, k):
+    """`func` at ``times[k]``, as a float or a 1-element array (`extra` on all `times`)."""
+    if scalar_time:
+        return func(float(times[k]), *(x[:, k] for x in extra))
+    return func(times[k:k + 1], *(x[:, k:k + 1] for x in extra))
+
+
+def _inferred_size(name, raw, t0):
+    try:
+        shape = np.shape(raw)
+    except (TypeError, ValueError):
+        return 1  # not an array: _values reports it
+    if len(shape) == 0:
+        return 1
+    if len(shape) == 1 or (len(shape) == 2 and shape[1] == 1):
+        return shape[0]
+    raise ValueError(
+        f"cannot infer the size of {name} from its output of shape {shape} at t={t0!r}: "
+        "return shape (l,) at a time t, or pass size="
+    )
+
+
+def _sample(name, func, extra, times, size, scalar_time, vectorized):
+    """A user callable on a time array: in one call, or pointwise."""
+    if vectorized:
+        return _values(name, func(times, *extra), times, size, point=False)
+    out = np.empty((size, times.size))
+    for k in range(times.size):
+        raw = _call_at(func, scalar_time, times, extra, k)
+        out[:, k] = _values(name, raw, times[k:k + 1], size, point=True)[:, 0]
+    return out
+
+
+# ---------------------------------------------------------------------------
 # Interface
 # ---------------------------------------------------------------------------
 
 
 class Signal(abc.ABC):
-    """A vector signal ``t -> R^size`` with known discontinuity instants.
+    """A vector signal ``t -> R^size`` with known jump instants.
 
     Subclasses implement :attr:`size`, :meth:`sample` (the signal on a 1-D
     time array) and :meth:`breakpoints`; calling the signal handles scalar
-    and array times.
+    and array times.  A signal is right-continuous and smooth between its
+    breakpoints.
     """
+
+    #: Name of the signal in error messages.
+    name = "f"
 
     @property
     @abc.abstractmethod
@@ -186,7 +422,8 @@ class Signal(abc.ABC):
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         """Return the sorted instants in ``(t0, t1)`` where the signal jumps.
 
-        An integrator restarts at each of them.
+        Jumps, pulse edges and kinks: an integrator restarts at each of
+        them.
 
         Parameters
         ----------
@@ -199,17 +436,36 @@ class Signal(abc.ABC):
         """
 
     def on_segment(self, t0, t1):
-        """A fast callable ``f(t) -> (size,)`` valid on ``[t0, t1)``.
+        """Return a fast callable ``f(t) -> (size,)`` for ``[t0, t1]``.
 
         The simulator calls it at every right-hand-side evaluation of one
-        integration segment (an interval without breakpoints), so variants
-        bind there what is constant on the segment (a held value).  The
-        default evaluates :meth:`sample` at one time.
-        """
-        def at(t):
-            return self.sample(np.array([t]))[:, 0]
+        integration segment (no breakpoint in ``(t0, t1)``), so variants
+        bind there what is constant on the segment (a held value).  It
+        evaluates the branch of the open interval ``(t0, t1)``: the value
+        at `t1` is the left limit, so a jump at `t1` does not leak into
+        the segment.  The default evaluates :meth:`sample` at one time,
+        clipped to the floats next to the ends.
 
-        return at
+        Parameters
+        ----------
+        t0, t1 : float
+            Ends of the segment, ``t0 <= t1``.
+
+        Returns
+        -------
+        callable
+            ``f(t)`` for a float ``t`` in ``[t0, t1]``, returning a float
+            array of shape ``(size,)``.  It raises ``ValueError`` naming
+            the signal, the time and the value if the value is non-finite,
+            complex or of the wrong shape.
+        """
+        lo, hi = _open_ends(t0, t1)
+        sample = self.sample
+
+        def point(t):
+            return sample(np.array([lo if t < lo else hi if t > hi else t]))[:, 0]
+
+        return _checked(self.name, self.size, point)
 
     def __add__(self, other):
         if not isinstance(other, Signal):
@@ -240,24 +496,28 @@ class Signal(abc.ABC):
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class Constant(Signal):
+class ConstantSignal(Signal):
     """A constant vector signal without breakpoints.
+
+    Exported at the top level as ``cb.ConstantSignal`` (``Constant`` in
+    :mod:`ctrlbounds.corridors` is a constant corridor bound).
 
     Parameters
     ----------
     value : array_like, shape (l,)
-        The constant value; a scalar gives ``l = 1``.
+        The finite, real constant value; a scalar gives ``l = 1``.
 
     Examples
     --------
-    >>> Constant([1.0, 2.0])(3.0)
+    >>> ConstantSignal([1.0, 2.0])(3.0)
     array([1., 2.])
     """
 
     value: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "value", _readonly(as_vector("value", self.value)))
+        value = as_vector("value", _float_array("value", self.value))
+        object.__setattr__(self, "value", _readonly(value))
 
     @property
     def size(self) -> int:
@@ -274,24 +534,28 @@ class Constant(Signal):
         return _inside(_NO_BREAKPOINTS, t0, t1)
 
     def __repr__(self):
-        return f"Constant({self.value.tolist()!r})"
+        return f"ConstantSignal({self.value.tolist()!r})"
+
+
+#: Former name of :class:`ConstantSignal`, kept for compatibility.
+Constant = ConstantSignal
 
 
 @dataclass(frozen=True, eq=False, repr=False)
 class PiecewiseConstant(Signal):
-    """Zero-order hold of samples: ``values[:, k]`` on ``[times[k], times[k+1])``.
+    """Zero-order hold of samples: a right-continuous staircase.
 
-    The signal is right-continuous, holds the last value after the last time
-    and is undefined before ``times[0]`` (evaluating there raises
-    ``ValueError``).  Its breakpoints are the hold instants where the value
-    changes (and ``times[0]``).
+    The value is ``values[:, k]`` on ``[times[k], times[k+1])``; the last
+    value is held after the last time, and the signal is undefined before
+    ``times[0]`` (evaluating there raises ``ValueError``).  Its breakpoints
+    are the hold instants where the value changes (and ``times[0]``).
 
     Parameters
     ----------
     times : array_like, shape (K,)
         Strictly increasing, finite hold instants, ``K >= 1``.
     values : array_like, shape (l, K) or (K,)
-        Finite held values; a 1-D array gives ``l = 1``.
+        Finite, real held values; a 1-D array gives ``l = 1``.
 
     Examples
     --------
@@ -300,6 +564,8 @@ class PiecewiseConstant(Signal):
     array([[5., 5., 6., 7.]])
     >>> u.breakpoints(0.0, 3.0)
     array([1., 2.])
+    >>> u.on_segment(1.0, 2.0)(2.0)  # left limit at the segment's end
+    array([6.])
     """
 
     times: np.ndarray
@@ -334,12 +600,23 @@ class PiecewiseConstant(Signal):
         return lambda t: value
 
     def map(self, func):
-        """The held signal of ``func(values)``, e.g. ``d.map(lambda d: saturate(d / 0.3))``.
+        """The held signal of ``func(values)``.
 
-        `func` is applied once to the ``(l, K)`` array of held values; the
-        result is again a :class:`PiecewiseConstant` (fast to integrate).
+        `func` is applied once to the ``(l, K)`` array of held values, e.g.
+        ``d.map(lambda d: saturate(d / 0.3))``; the result is again a
+        :class:`PiecewiseConstant` (fast to integrate), its values checked
+        as at construction.
+
+        Parameters
+        ----------
+        func : callable
+            ``func(values) -> (l', K)`` or ``(K,)`` real, finite array.
+
+        Returns
+        -------
+        PiecewiseConstant
         """
-        return PiecewiseConstant(self.times, np.asarray(func(self.values), dtype=float))
+        return PiecewiseConstant(self.times, func(self.values))
 
     def __repr__(self):
         return (
@@ -368,76 +645,170 @@ def _check_hold(times, values):
     return times, values
 
 
-@dataclass(frozen=True, eq=False)
+def _check_breakpoints(breakpoints):
+    bps = _float_array("breakpoints", breakpoints)
+    if bps.ndim > 1:
+        raise ValueError(f"breakpoints must be a 1-D array of times, got shape {bps.shape}")
+    bps = np.atleast_1d(bps)
+    _require_finite("breakpoints", bps)
+    return _readonly(np.unique(bps))
+
+
+@dataclass(frozen=True, eq=False, init=False, repr=False)
 class FunctionSignal(Signal):
-    """A smooth signal ``f(t)`` given by a vectorized callable (no breakpoints).
+    """A signal ``f(t)`` of a callable, smooth between breakpoints.
+
+    `func` is assumed smooth (continuously differentiable) between the
+    declared `breakpoints`: declare every instant where it jumps, has a
+    pulse edge or a kink, so that the integrator restarts there instead of
+    stepping over (or smearing) it.  Write `func` right-continuous
+    (``t >= 1``, not ``t > 1``) so that its value at a breakpoint is the
+    one after the jump; the integration itself does not depend on it,
+    since :meth:`on_segment` evaluates inside the open segment.
+
+    `func` is evaluated once at `t0` when the signal is built, to check it
+    and to find out how to call it: with a float time (fast, used by
+    :meth:`on_segment`) or a 1-element array, and whether it vectorizes
+    over an array of times.  A callable that does not vectorize (e.g. one
+    using ``if t > 1:``, or returning the wrong shape on an array) is
+    evaluated pointwise by :meth:`sample`: one Python call per time
+    (about a microsecond each plus the cost of `func`), which only matters
+    for long output grids.
 
     Parameters
     ----------
     func : callable
-        ``func(t)`` with ``t`` a 1-D float array of shape ``(M,)`` returns an
-        array of shape ``(l, M)``, ``(M,)`` if ``l = 1``, or a scalar
-        (a constant).  Its values must be finite.
+        ``func(t)``.  For a float ``t`` it returns ``l`` real values
+        (shape ``(l,)`` or, if ``l = 1``, a scalar); if vectorized, for a
+        1-D array ``t`` of shape ``(M,)`` it returns ``(l, M)`` (``(M,)``
+        or a scalar if ``l = 1``).  Its values must be finite.
     size : int, optional
-        Number of channels ``l``.  If omitted, `func` is evaluated once at
-        ``t = [0.0]`` to infer it.
+        Number of channels ``l`` (for a disturbance: the number of
+        disturbance inputs of the plant).  Inferred from the evaluation
+        at `t0` if omitted.
+    breakpoints : array_like, shape (K,), optional
+        Finite instants where `func` jumps or has a kink (any order,
+        duplicates ignored).  Default: none (`func` smooth everywhere).
+    name : str, optional
+        Name in error messages (default ``"f"``).
+    t0 : float, optional
+        Time of the evaluation at construction (default 0).  Pass the
+        start time of the simulation if `func` is not defined at 0.
+
+    Raises
+    ------
+    TypeError
+        If `func` is not callable, cannot be evaluated at `t0`, or returns
+        complex or non-numeric values there.
+    ValueError
+        If `func` returns the wrong shape or a non-finite value at `t0`.
+        Later evaluations (:meth:`sample`, :meth:`on_segment`) raise
+        ``ValueError`` for a wrong shape and for non-finite, complex or
+        non-numeric values.
 
     Examples
     --------
+    A vectorized smooth signal and a step at ``t = 1``:
+
     >>> s = FunctionSignal(lambda t: np.sin(3 * t))
     >>> s.size, s.breakpoints(0.0, 10.0).size
     (1, 0)
+    >>> step = FunctionSignal(lambda t: np.where(t >= 1.0, 1.0, 0.0), breakpoints=[1.0])
+    >>> step.breakpoints(0.0, 2.0)
+    array([1.])
+
+    A pulse written with ``if`` (evaluated pointwise by :meth:`sample`);
+    on the segment ``[1, 1.01]`` its value at the end is the left limit:
+
+    >>> pulse = FunctionSignal(lambda t: 2.0 if 1.0 <= t < 1.01 else 0.0,
+    ...                        breakpoints=[1.0, 1.01])
+    >>> pulse(np.array([0.5, 1.005, 1.01]))
+    array([[0., 2., 0.]])
+    >>> at = pulse.on_segment(1.0, 1.01)
+    >>> at(1.0), at(1.01)
+    (array([2.]), array([2.]))
     """
 
-    func: Callable
-    size: Optional[int] = None
+    func: Callable = None
+    size: int = None
+    name: str = "f"
+    _jumps: np.ndarray = None
+    _scalar_time: bool = None
+    _vectorized: bool = None
 
-    def __post_init__(self):
-        if not callable(self.func):
-            raise TypeError(f"func must be callable, got {self.func!r}")
-        size = _infer_size("func", self.func) if self.size is None else self.size
-        object.__setattr__(self, "size", _check_size(size))
+    def __init__(self, func, size=None, *, breakpoints=(), name=None, t0=0.0):
+        name = _check_name(name)
+        if not callable(func):
+            raise TypeError(f"func must be callable, got {func!r}")
+        size = None if size is None else _check_size(size)
+        t0 = as_finite_scalar("t0", t0)
+        jumps = _check_breakpoints(breakpoints)
+        size, scalar_time, vectorized = _probe(name, func, lambda times: (), size, t0)
+        for key, value in [("func", func), ("size", size), ("name", name), ("_jumps", jumps),
+                           ("_scalar_time", scalar_time), ("_vectorized", vectorized)]:
+            object.__setattr__(self, key, value)
 
     def sample(self, times):
-        return _shape_output("func", self.func(times), self.size, times)
+        return _sample(self.name, self.func, (), times, self.size,
+                       self._scalar_time, self._vectorized)
 
     def on_segment(self, t0, t1):
-        func, size = self.func, self.size
-        try:  # most vectorized callables also take a float: much faster
-            probe = np.asarray(func(float(t0)), dtype=float)
-            scalar_ok = probe.size == size and np.allclose(
-                probe.reshape(size), self.sample(np.array([float(t0)]))[:, 0])
-        except Exception:  # noqa: BLE001 - fall back to the array call
-            scalar_ok = False
+        func = self.func
+        point = func if self._scalar_time else (lambda t: func(np.array([t])))
+        if self._jumps.size:
+            lo, hi = _open_ends(t0, t1)
+            raw = point
 
-        def at(t):
-            out = np.asarray(func(t if scalar_ok else np.array([t])), dtype=float)
-            return out.reshape(size) if out.size == size else np.broadcast_to(out, (size,))
+            def point(t):
+                return raw(lo if t < lo else hi if t > hi else t)
 
-        return at
+        return _checked(self.name, self.size, point)
 
     def breakpoints(self, t0, t1):
-        return _inside(_NO_BREAKPOINTS, t0, t1)
+        return _inside(self._jumps, t0, t1)
+
+    def __repr__(self):
+        return (f"FunctionSignal({self.func!r}, size={self.size}, "
+                f"breakpoints={self._jumps.tolist()!r}, name={self.name!r})")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False, repr=False)
 class MapSignal(Signal):
-    """The signal ``g(t, b(t))`` of a base signal ``b``, with ``b``'s breakpoints.
+    """The signal ``g(t, b(t))`` of a base signal ``b``.
 
-    `func` must be smooth in ``t`` so that the only jumps are those of the
-    base (e.g. a saturated zero-order-held noise).
+    It has the breakpoints of ``b``: `func` must be smooth in ``t``, so
+    that the only jumps are those of the base (e.g. a saturated
+    zero-order-held noise).  `func` is evaluated once
+    at `t0` when the signal is built, and called as :class:`FunctionSignal`
+    calls its callable: with a float time (``b`` of shape ``(base.size,)``)
+    if it can, pointwise if it does not vectorize.
 
     Parameters
     ----------
     func : callable
-        ``func(t, b)`` with ``t`` of shape ``(M,)`` and ``b = base(t)`` of
-        shape ``(base.size, M)`` returns ``(l, M)``, ``(M,)`` if ``l = 1``,
-        or a scalar.
+        ``func(t, b)``: for a float ``t`` and ``b = base(t)`` of shape
+        ``(base.size,)`` it returns ``l`` real values; if vectorized, for
+        ``t`` of shape ``(M,)`` and ``b`` of shape ``(base.size, M)`` it
+        returns ``(l, M)`` (``(M,)`` or a scalar if ``l = 1``).
     base : Signal
         The base signal.
     size : int, optional
-        Number of channels ``l``.  If omitted, the signal is evaluated once
-        at ``t = 0`` to infer it (pass it when `base` is undefined there).
+        Number of channels ``l``, inferred at `t0` if omitted.
+    name : str, optional
+        Name in error messages (default ``"f"``).
+    t0 : float, optional
+        Time of the evaluation at construction (default 0); it must be a
+        time where `base` is defined.
+
+    Raises
+    ------
+    TypeError
+        If `func` is not callable, `base` is not a Signal, or `func`
+        cannot be evaluated at `t0` or returns complex or non-numeric
+        values there.
+    ValueError
+        If `base` is not defined at `t0`, or `func` returns the wrong shape
+        or a non-finite value there (and, later, for any bad value).
 
     Examples
     --------
@@ -445,49 +816,86 @@ class MapSignal(Signal):
     >>> s = MapSignal(lambda t, b: saturate(b[0]), d)
     >>> s(np.array([0.5, 1.5]))
     array([[-1. ,  0.1]])
+    >>> s.breakpoints(0.0, 2.0)
+    array([1.])
     """
 
-    func: Callable
-    base: Signal
-    size: Optional[int] = None
+    func: Callable = None
+    base: Signal = None
+    size: int = None
+    name: str = "f"
+    _scalar_time: bool = None
+    _vectorized: bool = None
 
-    def __post_init__(self):
-        if not callable(self.func):
-            raise TypeError(f"func must be callable, got {self.func!r}")
-        if not isinstance(self.base, Signal):
-            raise TypeError(f"base must be a Signal, got {self.base!r}")
-        if self.size is None:
-            size = _infer_size("func", lambda t: self.func(t, self.base.sample(t)))
-        else:
-            size = self.size
-        object.__setattr__(self, "size", _check_size(size))
+    def __init__(self, func, base, size=None, *, name=None, t0=0.0):
+        name = _check_name(name)
+        if not callable(func):
+            raise TypeError(f"func must be callable, got {func!r}")
+        if not isinstance(base, Signal):
+            raise TypeError(f"base must be a Signal, got {base!r}")
+        size = None if size is None else _check_size(size)
+        t0 = as_finite_scalar("t0", t0)
+        try:
+            base.sample(np.array([t0]))
+        except ValueError as exc:
+            raise ValueError(
+                f"the base of {name} is not defined at t0={t0!r} ({exc}); pass t0=, a time "
+                "where it is (the start time)"
+            ) from exc
+        size, scalar_time, vectorized = _probe(name, func, lambda times: (base.sample(times),),
+                                               size, t0)
+        for key, value in [("func", func), ("base", base), ("size", size), ("name", name),
+                           ("_scalar_time", scalar_time), ("_vectorized", vectorized)]:
+            object.__setattr__(self, key, value)
 
     def sample(self, times):
-        return _shape_output("func", self.func(times, self.base.sample(times)), self.size, times)
+        return _sample(self.name, self.func, (self.base.sample(times),), times, self.size,
+                       self._scalar_time, self._vectorized)
 
     def on_segment(self, t0, t1):
-        func, base, size = self.func, self.base.on_segment(t0, t1), self.size
-
-        def at(t):
-            out = np.asarray(func(np.array([t]), base(t)[:, None]), dtype=float)
-            return out.reshape(size) if out.size == size else np.broadcast_to(out, (size,))
-
-        return at
+        func, base = self.func, self.base.on_segment(t0, t1)
+        if self._scalar_time:
+            def point(t):
+                return func(t, base(t))
+        else:
+            def point(t):
+                return func(np.array([t]), base(t)[:, None])
+        return _checked(self.name, self.size, point)
 
     def breakpoints(self, t0, t1):
         return self.base.breakpoints(t0, t1)
 
+    def __repr__(self):
+        return f"MapSignal({self.func!r}, {self.base!r}, size={self.size}, name={self.name!r})"
+
 
 @dataclass(frozen=True, eq=False)
 class SumSignal(Signal):
-    """``s_1(t) + s_2(t) + ...`` with the union of the breakpoints (``s1 + s2``).
+    """The sum ``s1 + s2 + ...``, with the union of the breakpoints.
 
     The disturbance (2_10) reads best as a sum of a smooth part and a held
     part: ``FunctionSignal(lambda t: 0.1 + np.sin(3 * t)) + d.map(lambda d:
     saturate(d / 0.3))``.
+
+    Parameters
+    ----------
+    parts : sequence of Signal
+        At least one signal, all of the same size.
+    name : str, optional
+        Name in error messages (default ``"f"``); the sum is checked to be
+        finite at run time (finite parts can overflow).
+
+    Examples
+    --------
+    >>> s = ConstantSignal([1.0]) + PiecewiseConstant([0.0, 1.0], [0.0, 2.0])
+    >>> s(np.array([0.5, 1.5]))
+    array([[1., 3.]])
+    >>> s.breakpoints(-1.0, 2.0)
+    array([0., 1.])
     """
 
     parts: tuple
+    name: str = field(default="f", kw_only=True)
 
     def __post_init__(self):
         parts = tuple(self.parts)
@@ -497,20 +905,27 @@ class SumSignal(Signal):
         if len(sizes) > 1:
             raise ValueError(f"cannot add signals of sizes {sorted(sizes)}")
         object.__setattr__(self, "parts", parts)
+        object.__setattr__(self, "name", _check_name(self.name))
 
     @property
     def size(self) -> int:
         return self.parts[0].size
 
     def sample(self, times):
-        return sum(p.sample(times) for p in self.parts)
+        return _values(self.name, sum(p.sample(times) for p in self.parts), times, self.size,
+                       point=False)
 
     def on_segment(self, t0, t1):
         fast = [p.on_segment(t0, t1) for p in self.parts]
         if len(fast) == 2:
             first, second = fast
-            return lambda t: first(t) + second(t)
-        return lambda t: sum(f(t) for f in fast)
+
+            def total(t):
+                return first(t) + second(t)
+        else:
+            def total(t):
+                return sum(f(t) for f in fast)
+        return _checked(self.name, self.size, total)
 
     def breakpoints(self, t0, t1):
         return np.unique(np.concatenate([p.breakpoints(t0, t1) for p in self.parts]))
@@ -607,17 +1022,28 @@ def saturate(x, lower=-1.0, upper=1.0):
     return np.clip(x, lower, upper)
 
 
-def as_signal(f, size):
+def as_signal(f, size, *, t0=0.0):
     """Normalize a disturbance specification to a :class:`Signal`.
+
+    A plain callable is taken to be smooth (no breakpoints).  For a
+    callable that jumps, has pulse edges or kinks, build the signal
+    yourself and pass it: ``FunctionSignal(func, breakpoints=[...])``
+    (it is returned as is).
 
     Parameters
     ----------
     f : None, Signal, callable or array_like
         ``None`` gives zeros; a :class:`Signal` is returned as is (its size
-        is checked); a callable becomes a :class:`FunctionSignal`; numbers
-        become a :class:`Constant` (a scalar is broadcast to `size`).
+        is checked); a callable becomes a :class:`FunctionSignal` named
+        ``"f"`` without breakpoints, checked by one evaluation at `t0`;
+        real numbers become a :class:`ConstantSignal` (a scalar is
+        broadcast to `size`).
     size : int
-        Required number of channels.
+        Required number of channels (the number of disturbance inputs of
+        the plant).
+    t0 : float, optional
+        Start time, where a callable `f` is evaluated once to check it
+        (default 0).
 
     Returns
     -------
@@ -626,9 +1052,11 @@ def as_signal(f, size):
     Raises
     ------
     TypeError
-        If `f` is of none of these kinds.
+        If `f` is of none of these kinds, or a callable `f` cannot be
+        evaluated at `t0` or returns complex or non-numeric values there.
     ValueError
-        If the size of `f` is not `size`.
+        If the size of `f` is not `size`, or a callable `f` returns the
+        wrong shape or a non-finite value at `t0`.
 
     Examples
     --------
@@ -636,17 +1064,21 @@ def as_signal(f, size):
     array([0., 0.])
     >>> as_signal(0.5, 2)(1.0)
     array([0.5, 0.5])
+    >>> step = as_signal(FunctionSignal(lambda t: np.where(t >= 1.0, 1.0, 0.0),
+    ...                                 breakpoints=[1.0]), 1)
+    >>> step.breakpoints(0.0, 5.0)
+    array([1.])
     """
     size = _check_size(size)
     if f is None:
-        return Constant(np.zeros(size))
+        return ConstantSignal(np.zeros(size))
     if isinstance(f, Signal):
         signal = f
     elif callable(f):
-        signal = FunctionSignal(f, size)
-    elif isinstance(f, (numbers.Real, np.ndarray, list, tuple)) and not isinstance(f, bool):
-        value = as_vector("f", f)
-        signal = Constant(np.broadcast_to(value, (size,)) if value.size == 1 else value)
+        signal = FunctionSignal(f, size, t0=t0)
+    elif isinstance(f, (numbers.Number, np.ndarray, list, tuple)) and not isinstance(f, bool):
+        value = as_vector("f", _float_array("f", f))
+        signal = ConstantSignal(np.broadcast_to(value, (size,)) if value.size == 1 else value)
     else:
         raise TypeError(
             f"f must be None, a Signal, a callable f(t) or an array of constants, got {f!r}"
