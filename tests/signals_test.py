@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
+import ctrlbounds as cb
 from ctrlbounds.simulation import signals
 from ctrlbounds.simulation.signals import (
     ConstantSignal,
@@ -332,6 +333,24 @@ def test_as_signal_refuses_complex_constants():
 
 
 # --- exports and docstrings ----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "public, cls",
+    [("FunctionSignal", FunctionSignal), ("SumSignal", SumSignal), ("MapSignal", MapSignal),
+     ("ConstantSignal", ConstantSignal), ("as_signal", as_signal),
+     ("PiecewiseConstant", PiecewiseConstant), ("Signal", Signal)],
+)
+def test_top_level_exports(public, cls):
+    assert getattr(cb, public) is cls and public in cb.__all__
+    assert getattr(cb.simulation, public) is cls and public in cb.simulation.__all__
+
+
+def test_constant_signal_is_not_the_constant_bound():
+    assert cb.ConstantSignal is not cb.corridors.Constant
+    assert "Constant" not in cb.__all__
+    assert cb.simulation.Constant is cb.ConstantSignal  # former name, kept importable
+    assert repr(cb.ConstantSignal([1.0, 2.0])) == "ConstantSignal([1.0, 2.0])"
 
 
 def test_docstring_examples_run():

@@ -4,12 +4,13 @@ from .batch_radau import solve_batch_radau
 from .batch_rk import BatchSolution, solve_batch
 from .response import CorridorExit, CorridorResponse
 from .signals import (
-    Constant,
+    Constant,  # former name of ConstantSignal, kept importable (not in __all__)
+    ConstantSignal,
     FunctionSignal,
-    SumSignal,
     MapSignal,
     PiecewiseConstant,
     Signal,
+    SumSignal,
     as_signal,
     band_limited_white_noise,
     saturate,
@@ -20,14 +21,14 @@ __all__ = [
     "BatchSolution",
     "solve_batch",
     "solve_batch_radau",
-    "Constant",
-    "SumSignal",
+    "ConstantSignal",
     "CorridorExit",
     "CorridorResponse",
     "FunctionSignal",
     "MapSignal",
     "PiecewiseConstant",
     "Signal",
+    "SumSignal",
     "as_signal",
     "band_limited_white_noise",
     "saturate",
