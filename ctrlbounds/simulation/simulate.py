@@ -215,7 +215,7 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
     n_f = spec.plant_dynamics.l
     if n_f == 0 and f is not None:  # as_signal would broadcast a scalar to nothing
         raise ValueError("f was given but the plant has no disturbance input (it has no f[j] inputs)")
-    signal = as_signal(f, n_f)
+    signal = as_signal(f, n_f, t0=float(T[0]))
     phi = spec.transform
     phi.band.check(T)
     loop = spec.loop(params)
