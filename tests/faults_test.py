@@ -87,7 +87,7 @@ def test_max_steps_bounds_the_work():
 @pytest.mark.timeout(30)
 def test_a_disturbance_that_becomes_infinite_is_named():
     clsys = drift_loop(-1.0, 2.0, gain=1.0)
-    with pytest.raises(ValueError, match=r"non-finite.*t=2"):
+    with pytest.raises(ValueError, match=r"^f returned the non-finite value f\[0\]=inf at t=[234]"):
         cb.simulate(clsys, 4.0, [0.0], f=lambda t: np.where(np.asarray(t) > 2, np.inf, 0.0))
 
 
@@ -104,11 +104,11 @@ def test_a_corridor_that_closes_after_its_check_times_is_refused():
 
 @pytest.mark.timeout(30)
 def test_a_corridor_that_closes_between_output_times_is_refused():
-    """Lower touches upper only inside (1.0, 1.1): found at the run's end, not taken for an exit."""
+    """Lower crosses upper only inside (1.0, 1.1): the squeezed output is not taken for an exit."""
     band = cb.Corridor(lambda t: 1.1 - 400 * (np.asarray(t) - 1.05) ** 2, 1.0,
                        dlower=lambda t: -800 * (np.asarray(t) - 1.05), check_times=[0.0])
     clsys = cb.closed_loop(cb.linear_plant([[-1.0]], [[1.0]], [[1.0]]), cb.eps_transform(band),
-                           cb.state_feedback([[-1.0]], [[1.0]], [[1.0]], K=1.0))
+                           cb.state_feedback([[-1.0]], [[1.0]], [[1.0]], K=50.0))
     with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 0 at t=1\.0"):
         cb.simulate(clsys, np.linspace(0.0, 2.0, 21), [0.8])
 

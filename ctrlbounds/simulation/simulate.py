@@ -62,13 +62,18 @@ def breakpoints(T, signal, band):
     return cuts[(cuts > T[0]) & (cuts < T[-1])]
 
 
-def check_corridor_before(band, t_exit, t_last):
-    """At an exit, refuse a corridor that is empty between the last output time and the exit.
+def check_corridor_around(band, t_last, t_exit, T):
+    """At an exit, refuse a corridor that is empty next to it.
 
     An empty corridor (``lower >= upper``) drives ``|eps|`` to infinity,
-    which looks like an exit; it is reported as the error it is.
+    which looks like an exit (the output is squeezed out as the corridor
+    closes).  The bounds are checked on 64 intervals from the last output
+    time before the exit to the first output time after it; the output
+    times themselves were checked before the run.
     """
-    band.check(np.linspace(t_last, t_exit, 65) if t_exit > t_last else np.array([t_exit]))
+    later = T[T > t_exit]
+    t_next = float(later[0]) if later.size else t_exit
+    band.check(np.linspace(t_last, t_next, 65) if t_next > t_last else np.array([t_exit]))
 
 
 def check_initial(phi, y0, t0):
@@ -266,10 +271,10 @@ def _run(clsys, loop, T, X0, signal, options):
                                     method=options.method, max_steps=budget, watch=watch,
                                     **options.solver_settings)
         budget -= seg.steps
+        if seg.status != 0:
+            check_corridor_around(phi.band, seg.t[-1] if seg.t.size else a, seg.t_end, T)
         if seg.status < 0:
             _raise_unless_exit(loop, seg, options.exit_margin)
-        if seg.status != 0:
-            check_corridor_before(phi.band, seg.t_end, seg.t[-1] if seg.t.size else a)
         if seg.status != 0:  # an exit (1), or a failure while eps blew up (-1)
             exit_time = seg.t_end
             inside = seg.t < exit_time
