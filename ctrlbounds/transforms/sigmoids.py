@@ -44,9 +44,10 @@ class Sigmoid(abc.ABC):
 
     A user sigmoid subclasses this and implements :meth:`s` and :meth:`ds`.
     The defaults of :meth:`sc` (``1 - s``, which loses relative accuracy as
-    ``s -> 1``) and :meth:`inverse` (vectorized bisection to machine
-    precision) are correct but slower and less exact than a closed form;
-    override them when you have one.
+    ``s -> 1``), :meth:`inverse` (vectorized bisection to machine
+    precision) and :meth:`log_slope` (a central difference) are correct but
+    slower and less exact than a closed form; override them when you have
+    one.
     """
 
     name = "user"
@@ -73,24 +74,55 @@ class Sigmoid(abc.ABC):
         return float(s), float(sc), float(ds)
 
     def inverse(self, p, q):
-        """``eps`` with ``s(eps) = p`` and ``1 - s(eps) = q`` (``p, q > 0``)."""
-        p = np.asarray(p, dtype=float)
+        """``eps`` with ``s(eps) = p`` and ``1 - s(eps) = q`` (``p, q > 0``).
+
+        Vectorized bisection to machine precision, on ``s`` where
+        ``p <= q`` and on :meth:`sc` where ``q < p``: the smaller of the two
+        is known to full relative precision (near the upper bound
+        ``p = 1 - q`` is not), so the result is as exact as :meth:`sc`.
+        """
+        p, q = np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(q, dtype=float))
+        upper = q < p
+
+        def short_of(eps):  # True where eps lies below the root
+            with np.errstate(all="ignore"):
+                return np.where(upper, self.sc(eps) > q, self.s(eps) < p)
+
         lo = np.full(p.shape, -1.0)
         hi = np.full(p.shape, 1.0)
         for _ in range(2100):  # widen the bracket geometrically
-            grow_lo = self.s(lo) > p
-            grow_hi = self.s(hi) < p
+            grow_lo = ~short_of(lo)
+            grow_hi = short_of(hi)
             if not (grow_lo.any() or grow_hi.any()):
                 break
             lo = np.where(grow_lo, 2.0 * lo, lo)
             hi = np.where(grow_hi, 2.0 * hi, hi)
         for _ in range(200):
             mid = 0.5 * (lo + hi)
-            below = self.s(mid) < p
+            below = short_of(mid)
             lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
             if np.all(np.abs(hi - lo) <= 4e-16 * np.maximum(1.0, np.abs(mid))):
                 break
         return 0.5 * (lo + hi)
+
+    def log_slope(self, eps):
+        """``d ln s'(eps) / deps``, for the Jacobian of eq. (2_3).
+
+        The batch solver's Jacobian needs ``d ln(dPhi/deps)/deps``, which
+        for (*) is this (the width cancels).  Default: a central difference
+        of ``ln ds`` with step ``1e-5 max(1, |eps|)``; the built-in sigmoids
+        have closed forms.
+
+        Examples
+        --------
+        >>> from ctrlbounds.transforms import LogisticSigmoid, RationalSigmoid
+        >>> float(LogisticSigmoid().log_slope(0.0)), float(RationalSigmoid().log_slope(1.0))
+        (0.0, -1.0)
+        """
+        eps = np.asarray(eps, dtype=float)
+        step = 1e-5 * np.maximum(1.0, np.abs(eps))
+        with np.errstate(divide="ignore"):
+            return (np.log(self.ds(eps + step)) - np.log(self.ds(eps - step))) / (2 * step)
 
     def __repr__(self):
         return f"{type(self).__name__}()"
@@ -123,6 +155,11 @@ class RationalSigmoid(Sigmoid):
     def inverse(self, p, q):
         p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
         return (p - q) / (2.0 * np.minimum(p, q))
+
+    def log_slope(self, eps):
+        """``-2 sign(eps) / (1 + |eps|)``, from ``s' = 1 / (2 (1 + |eps|)^2)``."""
+        eps = np.asarray(eps, dtype=float)
+        return -2.0 * np.sign(eps) / (1.0 + np.abs(eps))
 
 
 class LogisticSigmoid(Sigmoid):
@@ -158,6 +195,10 @@ class LogisticSigmoid(Sigmoid):
     def inverse(self, p, q):
         return np.log(p) - np.log(q)
 
+    def log_slope(self, eps):
+        """``1 - 2 s(eps) = sc(eps) - s(eps)``, from ``s' = s (1 - s)``."""
+        return self.sc(eps) - self.s(eps)
+
 
 class ExponentialSigmoid(Sigmoid):
     """Example 4: ``s = e^{eps}/2`` for ``eps < 0``, ``1 - e^{-eps}/2`` for ``eps >= 0``.
@@ -188,6 +229,10 @@ class ExponentialSigmoid(Sigmoid):
         p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(p < q, np.log(2.0 * p), -np.log(2.0 * q))
+
+    def log_slope(self, eps):
+        """``-sign(eps)``, from ``s' = e^{-|eps|} / 2``."""
+        return -np.sign(np.asarray(eps, dtype=float))
 
 
 SIGMOIDS = {
