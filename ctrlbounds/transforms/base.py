@@ -12,15 +12,73 @@ diagonal of ``dPhi/deps``.
 ``deps(eps, t)``   diagonal of ``dPhi/deps`` (> 0): conditions (c), Theorems 2-4
 ``dt(eps, t)``     ``dPhi/dt``, bounded: condition (d)
 =================  =========================================================
+
+and has generic implementations, which a subclass may replace with faster
+or more exact ones, of what the simulators ask:
+
+==============================  ==============================================
+``margin(eps, t)``              distance of ``Phi(eps, t)`` to the nearer bound
+``eps_at_margin(margin, t)``    eps at a relative distance from each bound
+                                (exit thresholds and the block's saturation)
+``time_data(t)``,               what depends on the times only, evaluated
+``evaluate_on(eps, data)``      once per solver step; evaluate from it
+``curvature(eps, t, data)``     second derivatives for the Jacobian of (2_3)
+``output_and_margin(eps, t)``   ``(Phi, margin)`` of many trajectories on a grid
+==============================  ==============================================
+
+Thresholds are relative to the corridor's width, never absolute positions:
+``lower + 1e-14 * width`` rounds back to ``lower`` once ``|lower|/width``
+exceeds about 128, so an inverse evaluated there is infinite.
 """
 
 from __future__ import annotations
 
 import abc
 
+import numbers
+
 import numpy as np
 
-__all__ = ["Transform"]
+__all__ = ["Transform", "as_margin"]
+
+_TINY = np.finfo(float).tiny
+_HUGE = np.finfo(float).max
+
+#: Central-difference step of the generic :meth:`Transform.curvature`, relative to max(1, |eps|).
+_STEP = 1e-5
+
+
+def as_margin(margin):
+    """`margin` as a float in ``(0, 1/2)`` (a fraction of the width) or a ValueError."""
+    if isinstance(margin, bool) or not isinstance(margin, numbers.Real) or not 0 < margin < 0.5:
+        raise ValueError(f"margin must be a number in (0, 0.5) (a fraction of the corridor's "
+                         f"width), got {margin!r}")
+    return float(margin)
+
+
+def _bisect_margin(margin_of, centre, direction, target):
+    """eps on the side `direction` of `centre` where ``margin_of(eps)`` falls to `target`.
+
+    ``margin_of(centre) > target`` is assumed (the centre is mid-corridor);
+    a NaN margin counts as past the target.  The bracket grows
+    geometrically from the centre, then is bisected to machine precision;
+    every step stays finite (``|eps| <= 1.8e308``).
+    """
+    inner, step = centre, np.ones_like(centre)
+    for _ in range(1100):  # 2**1100 > the float range: the clip stops it
+        outer = np.clip(centre + direction * step, -_HUGE, _HUGE)
+        past = ~(margin_of(outer) > target)
+        if np.all(past):
+            break
+        inner = np.where(past, inner, outer)
+        step = np.where(past, step, 2.0 * step)
+    for _ in range(200):
+        mid = 0.5 * inner + 0.5 * outer
+        past = ~(margin_of(mid) > target)
+        inner, outer = np.where(past, inner, mid), np.where(past, mid, outer)
+        if np.all(np.abs(outer - inner) <= 4e-16 * np.maximum(1.0, np.abs(mid))):
+            break
+    return 0.5 * inner + 0.5 * outer
 
 
 class Transform(abc.ABC):
@@ -66,6 +124,105 @@ class Transform(abc.ABC):
     def margin(self, eps, t):
         """Distance of ``Phi(eps, t)`` to the nearer bound, per channel."""
         return self.band.margin(self.phi(eps, t), t)
+
+    def eps_at_margin(self, margin, t):
+        """eps at which the output is `margin` widths from each bound.
+
+        Parameters
+        ----------
+        margin : float
+            Relative distance, a fraction of the width ``upper - lower``,
+            in ``(0, 1/2)``.
+        t : float or array_like
+            Time(s).
+
+        Returns
+        -------
+        eps_low, eps_up : ndarray
+            ``(v,)`` (or ``(v, M)`` for ``M`` times): ``Phi(eps_low, t)`` is
+            ``margin * width`` above the lower bound, ``Phi(eps_up, t)`` as
+            far below the upper one.  Finite for every margin.
+
+        Notes
+        -----
+        Relative, never absolute: ``lower + margin * width`` rounds to
+        ``lower`` once ``|lower|/width`` exceeds about ``0.5/margin`` ulps,
+        so no inverse at such a point is asked.  This default bisects
+        :meth:`margin` on each side of ``eps_mid = inverse(lower + width/2)``
+        to machine precision in eps (about 60 evaluations), so it is as
+        exact as the transform's :meth:`margin`: the generic one rounds
+        ``Phi`` to the output's floats, and where ``margin * width`` is
+        below their spacing the threshold falls where ``Phi`` first rounds
+        one float off the bound.  :class:`~ctrlbounds.EpsTransform` has a
+        closed form (the sigmoid's inverse).
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> phi = cb.eps_transform(cb.Corridor(1e6, 1e6 + 1), "logistic")
+        >>> [round(float(e[0]), 6) for e in phi.eps_at_margin(1e-14, 0.0)]  # +-ln(1e14 - 1)
+        [-32.236191, 32.236191]
+        """
+        margin = as_margin(margin)
+        width = self.band.width(t)
+        centre = self.inverse(self.band.lower(t) + 0.5 * width, t)
+        centre = np.where(np.isfinite(centre), centre, 0.0)
+
+        def margin_of(eps):
+            with np.errstate(all="ignore"):
+                return self.margin(eps, t)
+
+        target = margin * width
+        return (_bisect_margin(margin_of, centre, -1.0, target),
+                _bisect_margin(margin_of, centre, 1.0, target))
+
+    def time_data(self, t):
+        """What :meth:`evaluate_on` needs of the times `t`: default ``(t,)``.
+
+        A batch solver evaluates many eps at the same times (the Newton
+        iterations of a step); it calls this once per step and
+        :meth:`evaluate_on` per iteration.  A subclass that overrides it
+        returns a tuple of arrays whose last axis runs over the times (the
+        solver takes subsets of them) and overrides :meth:`evaluate_on`
+        to match.
+        """
+        return (np.asarray(t, dtype=float),)
+
+    def evaluate_on(self, eps, data):
+        """:meth:`evaluate` from ``data = time_data(t)``: default ``evaluate(eps, t)``."""
+        return self.evaluate(eps, data[0])
+
+    def curvature(self, eps, t, data=None):
+        """Second-order terms of ``Phi`` for the Jacobian of eq. (2_3), each like `eps`.
+
+        Returns ``(d(dPhi/dt)/deps / (dPhi/deps), d ln(dPhi/deps) / deps)``:
+        the eps-row of the closed loop's Jacobian is
+        ``d(r/p)/deps = (dr/deps)/p - (r/p) d ln p/deps`` with
+        ``p = dPhi/deps``.  Default: central differences of :meth:`dt` and
+        ``ln`` :meth:`deps`, step ``1e-5 max(1, |eps|)``; `data`
+        (:meth:`time_data` at `t`) may spare a subclass the bounds.
+        """
+        step = _STEP * np.maximum(1.0, np.abs(eps))
+        p = self.deps(eps, t)
+        with np.errstate(divide="ignore"):
+            dlogp = (np.log(self.deps(eps + step, t)) - np.log(self.deps(eps - step, t))) / (2 * step)
+        dt_deps = (self.dt(eps + step, t) - self.dt(eps - step, t)) / (2 * step) / np.maximum(p, _TINY)
+        return dt_deps, dlogp
+
+    def output_and_margin(self, eps, t):
+        """``(Phi(eps, t), margin(eps, t))`` of trajectories on one time grid.
+
+        `eps` has shape ``(cases, v, M)`` for ``t`` of shape ``(M,)`` (the
+        batch solver's output); both results have that shape.  Default:
+        :meth:`phi` and :meth:`margin` on the flattened trajectories.
+        """
+        count, v, samples = np.shape(eps)
+        flat = np.ascontiguousarray(np.transpose(eps, (1, 0, 2))).reshape(v, -1)
+        times = np.tile(t, count)
+
+        def per_case(values):
+            return values.reshape(v, count, samples).transpose(1, 0, 2)
+        return per_case(self.phi(flat, times)), per_case(self.margin(flat, times))
 
     def _as_channels(self, name, value, t):
         """Broadcast `value` to ``(v,) + shape(t)`` or raise a clear ValueError."""

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._validation import reject_unknown_kwargs
 from ..corridors.corridor import Corridor
-from .base import Transform
+from .base import Transform, as_margin
 from .sigmoids import as_sigmoid
 
 __all__ = ["EpsTransform", "eps_transform"]
@@ -71,6 +71,32 @@ class EpsTransform(Transform):
         below, above = self.distances(eps, t)
         return np.minimum(below, above)
 
+    def eps_at_margin(self, margin, t):
+        """eps at `margin` widths from each bound: the sigmoid's inverse alone.
+
+        From (*), ``Phi - lower = width s(eps)`` and
+        ``upper - Phi = width (1 - s(eps))``, eq. (2_2), so
+        ``eps_low = sigmoid.inverse(margin, 1 - margin)`` and
+        ``eps_up = sigmoid.inverse(1 - margin, margin)``, independent of
+        the position, the width and the time (see
+        :meth:`Transform.eps_at_margin`).  For ``margin = 1e-14``:
+        ``-+32.236191`` (logistic, ``ln(1e14 - 1)``),
+        ``-+4.9999999999999e13`` (rational, ``(1 - 2 margin)/(2 margin)``, ERRATA.md 3),
+        ``-+31.543044`` (exponential, ``-ln(2e-14)``, ERRATA.md 2).
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> phi = cb.eps_transform(cb.Corridor(1e9, 1e9 + 1e-3), "exponential")
+        >>> [round(float(e[0]), 6) for e in phi.eps_at_margin(1e-14, 0.0)]
+        [-31.543044, 31.543044]
+        """
+        margin = as_margin(margin)
+        shape = (self.v,) + np.shape(t)
+        low = self.sigmoid.inverse(np.float64(margin), np.float64(1.0 - margin))
+        up = self.sigmoid.inverse(np.float64(1.0 - margin), np.float64(margin))
+        return np.full(shape, float(low)), np.full(shape, float(up))
+
     def inverse(self, y, t):
         """``eps = Phi^-1(y, t)`` (condition (b)).
 
@@ -113,6 +139,33 @@ class EpsTransform(Transform):
         if not (isinstance(eps, np.ndarray) and eps.shape == (self.v,) + np.shape(t)):
             eps = self._as_channels("eps", eps, t)
         return self.evaluate_on(eps, self.band.evaluate(t))
+
+    def time_data(self, t):
+        """The bounds ``(lower, upper, dlower, dupper)`` at `t`, for :meth:`evaluate_on`."""
+        return self.band.evaluate(t)
+
+    def curvature(self, eps, t, data=None):
+        """``((dupper - dlower)/width, d ln s'/deps)``: :meth:`Transform.curvature` in closed form.
+
+        From (*): ``d(dPhi/dt)/deps = (dupper - dlower) s'`` over
+        ``dPhi/deps = width s'``, and ``ln dPhi/deps = ln width + ln s'``
+        (:meth:`Sigmoid.log_slope`).  `data` are the bounds at `t`
+        (:meth:`time_data`), evaluated here when not given.
+        """
+        lo, up, dlo, dup = self.band.evaluate(t) if data is None else data
+        return (dup - dlo) / (up - lo), self.sigmoid.log_slope(eps)
+
+    def output_and_margin(self, eps, t):
+        """``(Phi, margin)`` of trajectories `eps` ``(cases, v, M)`` on the grid ``t`` ``(M,)``.
+
+        The bounds are evaluated once on the grid for all cases, and ``y``
+        and the margin share one evaluation of the sigmoid: the margin is
+        ``min(width s, width (1 - s))``, eq. (2_2), as :meth:`margin`.
+        """
+        lo, up = self.band.lower(t), self.band.upper(t)                  # (v, M)
+        width = up - lo
+        below, above = width * self.sigmoid.s(eps), width * self.sigmoid.sc(eps)
+        return np.where(eps >= 0, up - above, lo + below), np.minimum(below, above)
 
     def evaluate_on(self, eps, bounds):
         """:meth:`evaluate` from the bounds ``(lower, upper, dlower, dupper)`` at the times of `eps`.
