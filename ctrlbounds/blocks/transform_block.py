@@ -5,29 +5,65 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .._validation import as_positive, reject_unknown_kwargs
-from ..transforms.base import Transform
+from .._validation import reject_unknown_kwargs
+from ..transforms.base import Transform, as_margin
 
 __all__ = ["transform_system", "saturation_limit"]
 
-#: Relative distance to a bound at which the block saturates.
+#: Relative distance to a bound (a fraction of the width) at which the block saturates.
 SATURATION_MARGIN = 1e-15
 
 
 def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
     """``|eps|`` at relative distance `margin` from either bound, per channel.
 
-    For the logistic sigmoid and ``margin = 1e-15`` this is about 34.5.
+    ``max(|eps_low|, |eps_up|)`` of :meth:`Transform.eps_at_margin`: relative
+    to the width, so finite and the same at every offset of the corridor
+    (the simulator's exit threshold).
+
+    Parameters
+    ----------
+    phi : Transform
+    t : float or array_like, optional
+    margin : float, optional
+        A fraction of the width in ``(0, 1/2)`` (default ``1e-15``).
+
+    Returns
+    -------
+    ndarray
+        ``(v,)``, or ``(v, M)`` for ``M`` times.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> phi = cb.eps_transform(cb.Corridor(1e6, 1e6 + 1), "logistic")
+    >>> round(float(saturation_limit(phi)[0]), 6)  # ln((1 - 1e-15) / 1e-15)
+    34.538776
     """
+    eps_low, eps_up = phi.eps_at_margin(margin, t)
+    return np.maximum(np.abs(eps_low), np.abs(eps_up))
+
+
+def _saturated_inverse(phi, y, t, limit):
+    """``Phi^-1(y, t)`` clipped to ``+-limit``, and ``+-limit`` on or past a bound.
+
+    The side is decided from ``p = (y - lower)/width`` and
+    ``q = (upper - y)/width``, never from an inverse (which is infinite or
+    overflows there); NaN stays NaN.
+    """
+    y = phi._as_channels("y", y, t)
     lo, up = phi.band.lower(t), phi.band.upper(t)
     width = up - lo
     with np.errstate(all="ignore"):
-        near_low = np.abs(phi.inverse(lo + margin * width, t))
-        near_up = np.abs(phi.inverse(up - margin * width, t))
-    return np.maximum(near_low, near_up)
+        p, q = (y - lo) / width, (up - y) / width
+        inside = (p > 0) & (q > 0)
+        eps = np.where(p <= 0, -limit, limit)
+        if np.any(inside):
+            eps = np.where(inside, np.clip(phi.inverse(y, t), -limit, limit), eps)
+    return np.where(np.isnan(y), np.nan, eps)
 
 
-def transform_system(phi, name="transform", **kwargs):
+def transform_system(phi, name="transform", *, margin=SATURATION_MARGIN, **kwargs):
     """Static IO system ``eps = Phi^-1(y, t)``, the inverse of (2_2).
 
     Parameters
@@ -36,8 +72,8 @@ def transform_system(phi, name="transform", **kwargs):
         From :func:`~ctrlbounds.eps_transform`.
     name : str
     margin : float, optional
-        Relative distance to a bound below which the output saturates
-        (default ``1e-15``).
+        Relative distance to a bound, a fraction of the width in
+        ``(0, 1/2)``, below which the output saturates (default ``1e-15``).
 
     Returns
     -------
@@ -47,25 +83,46 @@ def transform_system(phi, name="transform", **kwargs):
 
     Notes
     -----
-    The block returns finite values for every finite input.  On a bound or
-    outside the corridor it saturates at ``+/- eps_max``, the value of
-    ``Phi^-1`` at relative distance `margin` from the bound it crossed
-    (:func:`saturation_limit`; about 34.5 for the logistic sigmoid).
+    The cap is ``eps_max = saturation_limit(phi, t, margin)``, the larger
+    ``|eps|`` of :meth:`~ctrlbounds.Transform.eps_at_margin`, relative to
+    the width and so the same at every offset of the corridor.  For the
+    default margin ``1e-15`` it is ``ln((1 - 1e-15)/1e-15) = 34.5388``
+    (logistic), ``(1 - 2e-15)/2e-15 = 5.0e14`` (rational) and
+    ``-ln(2e-15) = 33.8456`` (exponential).  Channel by channel:
+
+    - strictly inside, ``eps = Phi^-1(y, t)`` clipped to ``+-eps_max``
+      (the clip acts only within ``1e-15`` widths of a bound);
+    - on or beyond a bound, ``eps = -eps_max`` (at or below the lower
+      bound) or ``+eps_max`` (at or above the upper one), decided from
+      ``(y - lower)/width`` and ``(upper - y)/width``: the controller sees
+      a constant, finite eps, as if the output were ``1e-15`` widths inside
+      the bound it crossed (for the corridor ``19 < y < 20.5`` and the
+      logistic sigmoid, ``y = 0`` gives ``eps = -34.5388``);
+    - NaN stays NaN: it means that something upstream failed, and a
+      finite stand-in would let an integrator carry on with a made-up
+      value instead of rejecting the step.
+
     python-control evaluates static blocks from all-zero signals before a
-    simulation starts; an infinite or NaN output there would spread through
-    the interconnection and end in "algebraic loop detected".  The block
-    therefore never reports a corridor exit: :func:`ctrlbounds.simulate` does.
+    simulation starts; an infinite output there would spread through the
+    interconnection (``0 * inf = NaN``) and end in "algebraic loop
+    detected", which the finite cap prevents.  The block never reports a
+    corridor exit: :func:`ctrlbounds.simulate` does.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> block = cb.transform_system(cb.eps_transform(cb.Corridor(19.0, 20.5)))
+    >>> [round(float(block.output(0.0, [], [y])[0]), 4) for y in (0.0, 19.75, 30.0)]
+    [-34.5388, 0.0, 34.5388]
     """
-    margin = as_positive("margin", kwargs.pop("margin", SATURATION_MARGIN))
     reject_unknown_kwargs("transform_system", kwargs)
+    margin = as_margin(margin)
     if not isinstance(phi, Transform):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
     v = phi.v
 
     def outfcn(t, x, y, params):
-        eps = phi.inverse(y, t)
-        limit = saturation_limit(phi, t, margin)
-        return np.where(np.isnan(y), np.nan, np.clip(np.nan_to_num(eps, nan=0.0), -limit, limit))
+        return _saturated_inverse(phi, y, t, saturation_limit(phi, t, margin))
 
     sys = ct.nlsys(
         None, outfcn, name=name,
