@@ -9,9 +9,12 @@ a *group*: their matrices are stacked into ``(., ., N)`` arrays and one call
 of the group's right-hand side evaluates all of them with a few long vector
 operations.  The transform is evaluated once per distinct transform,
 vectorized over its cases at their own times; equal transforms built anew
-in every case count as one (:func:`structure_key`).  The bounds are
-evaluated once per solver step (:meth:`BatchLoop.at`), not once per Newton
-iteration.
+in every case count as one (:func:`structure_key`).  What a transform
+needs of the times (:meth:`~ctrlbounds.Transform.time_data`: the bounds,
+for an :class:`~ctrlbounds.EpsTransform`) is evaluated once per solver step
+(:meth:`BatchLoop.at`), not once per Newton iteration.  The loop asks the
+transforms only through their interface (``evaluate_on``, ``curvature``,
+``output_and_margin``, ``eps_at_margin``), never for their class.
 
 :func:`group_key` says which cases can share a group; :class:`BatchLoop`
 is the group's right-hand side and exit event; :func:`run_group`
@@ -35,8 +38,7 @@ from ..simulation.fused import FusedLoop
 from ..corridors.bounds import Bound
 from ..corridors.corridor import Corridor
 from ..transforms.base import Transform
-from ..transforms.eps_transform import EpsTransform
-from ..transforms.sigmoids import ExponentialSigmoid, LogisticSigmoid, RationalSigmoid, Sigmoid
+from ..transforms.sigmoids import Sigmoid
 from ..simulation.batch_radau import solve_batch_radau
 
 __all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
@@ -197,40 +199,6 @@ class _Nonlinearity:
         return (values[:, 1:] - values[:, :1]) / step[None]
 
 
-def _log_slope(sigmoid, eps):
-    """``d ln(s'(eps)) / deps``: closed forms for the built-in sigmoids."""
-    if isinstance(sigmoid, LogisticSigmoid):  # s' = s (1 - s)
-        return sigmoid.sc(eps) - sigmoid.s(eps)
-    if isinstance(sigmoid, RationalSigmoid):  # s' = 1 / (2 (1 + |eps|)^2)
-        return -2.0 * np.sign(eps) / (1.0 + np.abs(eps))
-    if isinstance(sigmoid, ExponentialSigmoid):  # s' = e^-|eps| / 2
-        return -np.sign(eps)
-    step = 1e-5 * np.maximum(1.0, np.abs(eps))
-    with np.errstate(divide="ignore"):
-        return (np.log(sigmoid.ds(eps + step)) - np.log(sigmoid.ds(eps - step))) / (2 * step)
-
-
-def _transform_curvature(phi, eps, t, *bounds):
-    """Second-order information of ``Phi`` for the Jacobian, each (v, rows).
-
-    For :class:`~ctrlbounds.EpsTransform`, ``Phi = lower + width s(eps)``:
-    ``d(dPhi/dt)/deps / (dPhi/deps) = (dupper - dlower) / width`` and
-    ``d ln(dPhi/deps)/deps = d ln s'/deps``, from the `bounds`
-    ``(lower, upper, dlower, dupper)`` at `t` already evaluated for the
-    right-hand side.  Another transform gets central differences of
-    ``dPhi/dt`` and ``ln dPhi/deps``.
-    """
-    if isinstance(phi, EpsTransform):
-        lo, up, dlo, dup = bounds if bounds else phi.band.evaluate(t)
-        return (dup - dlo) / (up - lo), _log_slope(phi.sigmoid, eps)
-    step = 1e-5 * np.maximum(1.0, np.abs(eps))
-    p = phi.deps(eps, t)
-    with np.errstate(divide="ignore"):
-        dlogp = (np.log(phi.deps(eps + step, t)) - np.log(phi.deps(eps - step, t))) / (2 * step)
-    dt_deps = (phi.dt(eps + step, t) - phi.dt(eps - step, t)) / (2 * step) / np.maximum(p, _TINY)
-    return dt_deps, dlogp
-
-
 def _matvec(M, columns):
     """``sum_k M[:, k] * columns[k]`` for ``M`` (i, j, rows) and ``columns`` (j, rows)."""
     return np.einsum("ijr,jr->ir", M, columns)
@@ -238,22 +206,38 @@ def _matvec(M, columns):
 
 @dataclass(frozen=True)
 class _TimeParts:
-    """What the right-hand side needs of the rows' times: bounds, disturbance, case matrices."""
+    """What the right-hand side needs of the rows' times: transform data, disturbance, matrices.
+
+    ``data[k]`` is ``phis[k].time_data`` at the times of the rows of
+    transform ``k`` (in row order), None when it has no rows.
+    """
 
     t: np.ndarray
     cases: np.ndarray
     owners: np.ndarray
-    bounds: tuple = None     # (lower, upper, dlower, dupper), each (v, rows); None: not split
+    data: tuple
     sample: np.ndarray = None
     picked: dict = None
 
     def subset(self, rows):
-        """The parts of the rows `rows`."""
-        def take(a):
-            return None if a is None else a[..., rows]
-        return _TimeParts(self.t[rows], self.cases[rows], self.owners[rows],
-                          None if self.bounds is None else tuple(take(b) for b in self.bounds),
-                          take(self.sample), {k: M[..., rows] for k, M in self.picked.items()})
+        """The parts of the rows `rows` (an increasing index array)."""
+        owners = self.owners[rows]
+        data = tuple(None if d is None else _take_rows(d, self._positions(k, rows, owners))
+                     for k, d in enumerate(self.data))
+        return _TimeParts(self.t[rows], self.cases[rows], owners, data,
+                          None if self.sample is None else self.sample[..., rows],
+                          {k: M[..., rows] for k, M in self.picked.items()})
+
+    def _positions(self, k, rows, owners):
+        """Where the rows `rows` of transform `k` sit among its rows in ``data[k]``."""
+        if len(self.data) == 1:
+            return rows
+        return np.searchsorted(np.flatnonzero(self.owners == k), rows[owners == k])
+
+
+def _take_rows(arrays, positions):
+    """The columns `positions` (last axis) of each array of `arrays`."""
+    return tuple(np.asarray(a)[..., positions] for a in arrays)
 
 
 class BatchLoop:
@@ -340,27 +324,27 @@ class BatchLoop:
             if owner[i] == len(phis):
                 phis.append(loop.phi)
         self.phis, self.owner = phis, owner
-        self._bounds_split = all(isinstance(phi, EpsTransform) for phi in phis)
 
     def exit_limits(self, t0, exit_margin):
         """``|eps|`` at which each case counts as having left, shape (N, v)."""
         per_phi = [saturation_limit(phi, t0, exit_margin) for phi in self.phis]
         return np.stack([per_phi[k] for k in self.owner])
 
-    def _per_transform(self, func, owners, *arrays):
-        """``func(phi, *columns)`` per transform, each array (., rows) split by `owners`.
+    def _per_transform(self, func, parts, *arrays):
+        """``func(phi, data, *columns)`` per transform, each array (., rows) split by owner.
 
-        Returns the tuple of (v, rows) arrays that `func` returns, assembled
-        over the rows of every transform.
+        `data` is the transform's :meth:`~ctrlbounds.Transform.time_data` at
+        its rows (from `parts`).  Returns the tuple of (v, rows) arrays that
+        `func` returns, assembled over the rows of every transform.
         """
         if len(self.phis) == 1:
-            return func(self.phis[0], *arrays)
+            return func(self.phis[0], parts.data[0], *arrays)
         out = None
         for k, phi in enumerate(self.phis):
-            rows = np.flatnonzero(owners == k)
+            rows = np.flatnonzero(parts.owners == k)
             if rows.size:
-                values = func(phi, *(a[..., rows] for a in arrays))
-                out = out or tuple(np.empty((v.shape[0], owners.size)) for v in values)
+                values = func(phi, parts.data[k], *(a[..., rows] for a in arrays))
+                out = out or tuple(np.empty((v.shape[0], parts.owners.size)) for v in values)
                 for target, value in zip(out, values):
                     target[:, rows] = value
         return out
@@ -382,24 +366,23 @@ class BatchLoop:
         return rhs
 
     def _time_parts(self, t, cases):
+        """Everything of the rows that depends on their times only (once per step)."""
         owners = self.owner[cases]
-        bounds = None
-        if self._bounds_split:
-            bounds = self._per_transform(lambda phi, tt: phi.band.evaluate(tt), owners, t)
+        if len(self.phis) == 1:
+            data = (self.phis[0].time_data(t),)
+        else:
+            data = tuple(phi.time_data(t[owners == k]) if np.any(owners == k) else None
+                         for k, phi in enumerate(self.phis))
         sample = self.signal.sample(t) if self.l else None
-        return _TimeParts(t, cases, owners, bounds, sample, self._pick(cases))
+        return _TimeParts(t, cases, owners, data, sample, self._pick(cases))
 
     def _parts(self, X, parts):
         """Shared pieces of :meth:`rhs` and :meth:`jacobian` on columns."""
         nz, n = self.nz, self.n
         w = X.T                                                        # (size, rows)
         eps = np.ascontiguousarray(w[nz:n])
-        if parts.bounds is None:
-            y, p, d_t = self._per_transform(lambda phi, e, tt: phi.evaluate(e, tt),
-                                            parts.owners, eps, parts.t)
-        else:
-            y, p, d_t = self._per_transform(lambda phi, e, *b: phi.evaluate_on(e, b),
-                                            parts.owners, eps, *parts.bounds)
+        y, p, d_t = self._per_transform(lambda phi, data, e: phi.evaluate_on(e, data),
+                                        parts, eps)
         picked = parts.picked
         columns = [w, y] + ([parts.sample] if self.l else [])
         lin = _matvec(picked["H"], np.concatenate(columns, axis=0))      # (size, rows)
@@ -434,9 +417,8 @@ class BatchLoop:
         nz, n, size, v = self.nz, self.n, self.size, self.v
         parts = self._time_parts(t, cases)
         w, y, p, d_t, picked, lin, x = self._parts(X, parts)
-        dt_deps, dlogp = self._per_transform(_transform_curvature, parts.owners,
-                                             np.ascontiguousarray(w[nz:n]), t,
-                                             *(parts.bounds or ()))
+        dt_deps, dlogp = self._per_transform(lambda phi, data, e, tt: phi.curvature(e, tt, data),
+                                             parts, np.ascontiguousarray(w[nz:n]), t)
         H = picked["H"]
         J = H[:, :size].copy()                                          # (size, size, rows)
         J[:, nz:n] += H[:, size:size + v] * p[None]
@@ -557,7 +539,7 @@ def _complete_outcomes(loop, phi, solution, rows):
     if w.shape[0] != rows.size:
         w = solution.y[rows]
     eps = w[:, nz:n]
-    y, margin = _output_and_margin(phi, eps, solution.t)
+    y, margin = phi.output_and_margin(eps, solution.t)
     U = np.stack([loop.law_maps[i] for i in rows.tolist()])             # (r, m, size + v)
     size = w.shape[1]
     u = (np.einsum("rmk,rkt->rmt", U[:, :, :size], w)
@@ -569,28 +551,6 @@ def _complete_outcomes(loop, phi, solution, rows):
     return [CaseOutcome(inside=bool(mm > 0), min_margin=float(mm), max_abs_u=float(mu),
                         max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1)
             for mm, mu, me in zip(min_margin, max_u, max_eps)]
-
-
-def _output_and_margin(phi, eps, t):
-    """``y = Phi(eps, t)`` and the margin for ``eps`` (cases, v, M) on the output grid ``t``.
-
-    For an :class:`~ctrlbounds.EpsTransform` the bounds are evaluated once on
-    the grid for all cases, and ``y`` and the margin share one evaluation
-    of the sigmoid: the margin is ``min(width s, width (1 - s))``, eq. (2_2),
-    exactly as ``phi.margin`` computes it.
-    """
-    if isinstance(phi, EpsTransform):
-        lo, up = phi.band.lower(t), phi.band.upper(t)                  # (v, M)
-        width = up - lo
-        below, above = width * phi.sigmoid.s(eps), width * phi.sigmoid.sc(eps)
-        return np.where(eps >= 0, up - above, lo + below), np.minimum(below, above)
-    count, v, samples = eps.shape
-    flat = np.ascontiguousarray(eps.transpose(1, 0, 2)).reshape(v, -1)
-    times = np.tile(t, count)
-
-    def per_case(values):
-        return values.reshape(v, count, samples).transpose(1, 0, 2)
-    return per_case(phi.phi(flat, times)), per_case(phi.margin(flat, times))
 
 
 def _case_outcome(loop, i, solution, limit):
