@@ -15,7 +15,7 @@ SATURATION_MARGIN = 1e-15
 
 
 def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
-    """``|eps|`` at relative distance `margin` from either bound, per channel.
+    """``|eps|`` at `margin` widths from either bound, per channel.
 
     ``max(|eps_low|, |eps_up|)`` of :meth:`Transform.eps_at_margin`: relative
     to the width, so finite and the same at every offset of the corridor
@@ -45,13 +45,13 @@ def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
 
 
 def _saturated_inverse(phi, y, t, limit):
-    """``Phi^-1(y, t)`` clipped to ``+-limit``, and ``+-limit`` on or past a bound.
+    """``Phi^-1(y, t)`` clipped to ``+-limit``; ``+-limit`` outside.
 
-    The side is decided from ``p = (y - lower)/width`` and
-    ``q = (upper - y)/width``, never from an inverse (which is infinite or
-    overflows there); NaN stays NaN.
+    On or past a bound the side is decided from ``p = (y - lower)/width``
+    and ``q = (upper - y)/width``, never from an inverse (infinite or
+    overflowing there).  NaN stays NaN.
     """
-    y = phi._as_channels("y", y, t)
+    y = np.asarray(y, dtype=float)  # (v,): python-control's input vector
     lo, up = phi.band.lower(t), phi.band.upper(t)
     width = up - lo
     with np.errstate(all="ignore"):

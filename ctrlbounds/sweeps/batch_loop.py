@@ -206,7 +206,9 @@ def _matvec(M, columns):
 
 @dataclass(frozen=True)
 class _TimeParts:
-    """What the right-hand side needs of the rows' times: transform data, disturbance, matrices.
+    """What the right-hand side needs of the rows' times.
+
+    Transform data, disturbance samples and the gathered case matrices.
 
     ``data[k]`` is ``phis[k].time_data`` at the times of the rows of
     transform ``k`` (in row order), None when it has no rows.
@@ -229,7 +231,7 @@ class _TimeParts:
                           {k: M[..., rows] for k, M in self.picked.items()})
 
     def _positions(self, k, rows, owners):
-        """Where the rows `rows` of transform `k` sit among its rows in ``data[k]``."""
+        """Positions in ``data[k]`` of the rows `rows` of transform `k`."""
         if len(self.data) == 1:
             return rows
         return np.searchsorted(np.flatnonzero(self.owners == k), rows[owners == k])
@@ -331,7 +333,9 @@ class BatchLoop:
         return np.stack([per_phi[k] for k in self.owner])
 
     def _per_transform(self, func, parts, *arrays):
-        """``func(phi, data, *columns)`` per transform, each array (., rows) split by owner.
+        """``func(phi, data, *columns)`` for each transform's rows.
+
+        Each array (., rows) is split by the rows' owners.
 
         `data` is the transform's :meth:`~ctrlbounds.Transform.time_data` at
         its rows (from `parts`).  Returns the tuple of (v, rows) arrays that
@@ -366,7 +370,7 @@ class BatchLoop:
         return rhs
 
     def _time_parts(self, t, cases):
-        """Everything of the rows that depends on their times only (once per step)."""
+        """What depends on the rows' times only (once per step)."""
         owners = self.owner[cases]
         if len(self.phis) == 1:
             data = (self.phis[0].time_data(t),)

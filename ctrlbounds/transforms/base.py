@@ -34,12 +34,11 @@ exceeds about 128, so an inverse evaluated there is infinite.
 from __future__ import annotations
 
 import abc
-
 import numbers
 
 import numpy as np
 
-__all__ = ["Transform", "as_margin"]
+__all__ = ["Transform"]
 
 _TINY = np.finfo(float).tiny
 _HUGE = np.finfo(float).max
@@ -49,7 +48,10 @@ _STEP = 1e-5
 
 
 def as_margin(margin):
-    """`margin` as a float in ``(0, 1/2)`` (a fraction of the width) or a ValueError."""
+    """`margin` as a float in ``(0, 1/2)``, or a ValueError naming it.
+
+    A margin is a fraction of the corridor's width.
+    """
     if isinstance(margin, bool) or not isinstance(margin, numbers.Real) or not 0 < margin < 0.5:
         raise ValueError(f"margin must be a number in (0, 0.5) (a fraction of the corridor's "
                          f"width), got {margin!r}")
@@ -57,10 +59,11 @@ def as_margin(margin):
 
 
 def _bisect_margin(margin_of, centre, direction, target):
-    """eps on the side `direction` of `centre` where ``margin_of(eps)`` falls to `target`.
+    """eps beyond `centre` where ``margin_of`` falls to `target`.
 
-    ``margin_of(centre) > target`` is assumed (the centre is mid-corridor);
-    a NaN margin counts as past the target.  The bracket grows
+    The search runs on the side `direction` (-1 or +1) of `centre`;
+    ``margin_of(centre) > target`` is assumed (the centre is mid-corridor),
+    and a NaN margin counts as past the target.  The bracket grows
     geometrically from the centre, then is bisected to machine precision;
     every step stays finite (``|eps| <= 1.8e308``).
     """
@@ -86,8 +89,11 @@ class Transform(abc.ABC):
 
     Subclasses set :attr:`band` (the :class:`~ctrlbounds.Corridor`) and
     implement :meth:`phi`, :meth:`inverse`, :meth:`deps` and :meth:`dt`.
-    :meth:`evaluate` and :meth:`margin` have generic implementations that a
-    subclass may replace with faster or more exact ones.
+    :meth:`evaluate`, :meth:`margin`, :meth:`eps_at_margin`,
+    :meth:`time_data` with :meth:`evaluate_on`, :meth:`curvature` and
+    :meth:`output_and_margin` have generic implementations (module
+    docstring) that a subclass may replace with faster or more exact ones;
+    the simulators and the batch solver call only these methods.
     """
 
     band = None
@@ -146,8 +152,10 @@ class Transform(abc.ABC):
         Notes
         -----
         Relative, never absolute: ``lower + margin * width`` rounds to
-        ``lower`` once ``|lower|/width`` exceeds about ``0.5/margin`` ulps,
-        so no inverse at such a point is asked.  This default bisects
+        ``lower`` once ``margin * width`` is below half the float spacing
+        at ``lower`` (for ``margin = 1e-14``: once ``|lower|/width``
+        exceeds about 128), so no inverse at such a point is asked.  This
+        default bisects
         :meth:`margin` on each side of ``eps_mid = inverse(lower + width/2)``
         to machine precision in eps (about 60 evaluations), so it is as
         exact as the transform's :meth:`margin`: the generic one rounds
@@ -158,9 +166,12 @@ class Transform(abc.ABC):
 
         Examples
         --------
+        The default on an :class:`~ctrlbounds.EpsTransform` (whose own
+        method gives ``+-ln(1e14 - 1)``), through its exact margin:
+
         >>> import ctrlbounds as cb
         >>> phi = cb.eps_transform(cb.Corridor(1e6, 1e6 + 1), "logistic")
-        >>> [round(float(e[0]), 6) for e in phi.eps_at_margin(1e-14, 0.0)]  # +-ln(1e14 - 1)
+        >>> [round(float(e[0]), 6) for e in cb.Transform.eps_at_margin(phi, 1e-14, 0.0)]
         [-32.236191, 32.236191]
         """
         margin = as_margin(margin)
@@ -177,30 +188,40 @@ class Transform(abc.ABC):
                 _bisect_margin(margin_of, centre, 1.0, target))
 
     def time_data(self, t):
-        """What :meth:`evaluate_on` needs of the times `t`: default ``(t,)``.
+        """What :meth:`evaluate_on` needs of the times `t` (default ``(t,)``).
 
         A batch solver evaluates many eps at the same times (the Newton
         iterations of a step); it calls this once per step and
         :meth:`evaluate_on` per iteration.  A subclass that overrides it
         returns a tuple of arrays whose last axis runs over the times (the
         solver takes subsets of them) and overrides :meth:`evaluate_on`
-        to match.
+        to match; :class:`~ctrlbounds.EpsTransform` returns the bounds.
         """
         return (np.asarray(t, dtype=float),)
 
     def evaluate_on(self, eps, data):
-        """:meth:`evaluate` from ``data = time_data(t)``: default ``evaluate(eps, t)``."""
+        """Evaluate from ``data = time_data(t)``, as :meth:`evaluate`.
+
+        Default: ``evaluate(eps, data[0])``.
+        """
         return self.evaluate(eps, data[0])
 
     def curvature(self, eps, t, data=None):
-        """Second-order terms of ``Phi`` for the Jacobian of eq. (2_3), each like `eps`.
+        """Second-order terms of ``Phi`` for the Jacobian of eq. (2_3).
 
-        Returns ``(d(dPhi/dt)/deps / (dPhi/deps), d ln(dPhi/deps) / deps)``:
-        the eps-row of the closed loop's Jacobian is
-        ``d(r/p)/deps = (dr/deps)/p - (r/p) d ln p/deps`` with
-        ``p = dPhi/deps``.  Default: central differences of :meth:`dt` and
-        ``ln`` :meth:`deps`, step ``1e-5 max(1, |eps|)``; `data`
-        (:meth:`time_data` at `t`) may spare a subclass the bounds.
+        Returns
+        -------
+        dt_deps, dlogp : ndarray
+            ``d(dPhi/dt)/deps / (dPhi/deps)`` and ``d ln(dPhi/deps)/deps``,
+            shaped like `eps`: with ``p = dPhi/deps`` the eps-row of the
+            closed loop's Jacobian is
+            ``d(r/p)/deps = (dr/deps)/p - (r/p) d ln p/deps``.
+
+        Notes
+        -----
+        Default: central differences of :meth:`dt` and ``ln`` :meth:`deps`
+        with step ``1e-5 max(1, |eps|)``.  `data` (:meth:`time_data` at
+        `t`, or None) may spare a subclass evaluating the bounds again.
         """
         step = _STEP * np.maximum(1.0, np.abs(eps))
         p = self.deps(eps, t)
@@ -210,7 +231,7 @@ class Transform(abc.ABC):
         return dt_deps, dlogp
 
     def output_and_margin(self, eps, t):
-        """``(Phi(eps, t), margin(eps, t))`` of trajectories on one time grid.
+        """``(Phi, margin)`` of trajectories on one time grid.
 
         `eps` has shape ``(cases, v, M)`` for ``t`` of shape ``(M,)`` (the
         batch solver's output); both results have that shape.  Default:

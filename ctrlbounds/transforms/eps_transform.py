@@ -72,7 +72,7 @@ class EpsTransform(Transform):
         return np.minimum(below, above)
 
     def eps_at_margin(self, margin, t):
-        """eps at `margin` widths from each bound: the sigmoid's inverse alone.
+        """eps at `margin` widths from each bound, from the sigmoid.
 
         From (*), ``Phi - lower = width s(eps)`` and
         ``upper - Phi = width (1 - s(eps))``, eq. (2_2), so
@@ -141,11 +141,13 @@ class EpsTransform(Transform):
         return self.evaluate_on(eps, self.band.evaluate(t))
 
     def time_data(self, t):
-        """The bounds ``(lower, upper, dlower, dupper)`` at `t`, for :meth:`evaluate_on`."""
+        """The bounds ``(lower, upper, dlower, dupper)`` at `t`."""
         return self.band.evaluate(t)
 
     def curvature(self, eps, t, data=None):
-        """``((dupper - dlower)/width, d ln s'/deps)``: :meth:`Transform.curvature` in closed form.
+        """Closed form of :meth:`Transform.curvature`.
+
+        ``((dupper - dlower)/width, d ln s'/deps)``.
 
         From (*): ``d(dPhi/dt)/deps = (dupper - dlower) s'`` over
         ``dPhi/deps = width s'``, and ``ln dPhi/deps = ln width + ln s'``
@@ -156,7 +158,9 @@ class EpsTransform(Transform):
         return (dup - dlo) / (up - lo), self.sigmoid.log_slope(eps)
 
     def output_and_margin(self, eps, t):
-        """``(Phi, margin)`` of trajectories `eps` ``(cases, v, M)`` on the grid ``t`` ``(M,)``.
+        """``(Phi, margin)`` of trajectories on one time grid.
+
+        `eps` is ``(cases, v, M)`` for ``t`` of shape ``(M,)``.
 
         The bounds are evaluated once on the grid for all cases, and ``y``
         and the margin share one evaluation of the sigmoid: the margin is

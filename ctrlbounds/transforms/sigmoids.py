@@ -157,7 +157,10 @@ class RationalSigmoid(Sigmoid):
         return (p - q) / (2.0 * np.minimum(p, q))
 
     def log_slope(self, eps):
-        """``-2 sign(eps) / (1 + |eps|)``, from ``s' = 1 / (2 (1 + |eps|)^2)``."""
+        """``-2 sign(eps) / (1 + |eps|)``.
+
+        From ``s' = 1 / (2 (1 + |eps|)^2)``.
+        """
         eps = np.asarray(eps, dtype=float)
         return -2.0 * np.sign(eps) / (1.0 + np.abs(eps))
 
