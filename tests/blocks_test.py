@@ -112,6 +112,67 @@ def test_transform_system_passes_nan_through():
     assert np.isnan(cb.transform_system(ex.loop("example5").phi).output(0.0, [], [np.nan])).all()
 
 
+#: The cap at the default margin 1e-15: ln((1 - m)/m), (1 - 2m)/(2m), -ln(2m) (eq. (2_2)).
+CAPS = {"logistic": 34.538776394910684, "rational": 4.9999999999999894e14,
+        "exponential": 33.84562921435074}
+
+
+@pytest.mark.parametrize("sigmoid", list(CAPS))
+@pytest.mark.parametrize("lower", [0.0, 1e3, 1e6, -1e6])
+def test_transform_system_saturates_relative_to_the_corridor(sigmoid, lower):
+    """The cap is the same at every offset; outside, the side crossed decides the sign."""
+    phi = cb.eps_transform(cb.Corridor(lower, lower + 1.5), sigmoid=sigmoid)
+    block = cb.transform_system(phi)
+    limit = CAPS[sigmoid]
+    np.testing.assert_allclose(saturation_limit(phi, 0.0), limit, rtol=1e-15)
+    lo, up = float(phi.band.lower(0.0)[0]), float(phi.band.upper(0.0)[0])
+
+    def out(y):
+        eps = block.output(0.0, [], [y])
+        assert eps.shape == (1,) and np.isfinite(eps[0])
+        return float(eps[0])
+
+    def clipped_inverse(y):
+        return float(np.clip(phi.inverse(y, 0.0)[0], -limit, limit))
+
+    for y in [lo + 0.25 * (up - lo), 0.5 * (lo + up), up - 0.1 * (up - lo)]:  # inside
+        assert out(y) == float(phi.inverse(y, 0.0)[0]) and abs(out(y)) < limit
+    for y in [np.nextafter(lo, up), np.nextafter(up, lo)]:  # the last floats inside
+        assert out(y) == clipped_inverse(y) and np.sign(out(y)) == np.sign(y - 0.5 * (lo + up))
+    for y in [lo, np.nextafter(lo, -np.inf), lo - 1e-9 * max(1.0, abs(lo)), lo - 100.0, -1e300,
+              -np.inf]:  # on the lower bound and below
+        assert out(y) == -limit, y
+    for y in [up, np.nextafter(up, np.inf), up + 1e-9 * max(1.0, abs(up)), up + 100.0, 1e300,
+              np.inf]:  # on the upper bound and above
+        assert out(y) == limit, y
+    # y = 0, the value python-control feeds static blocks before a simulation starts.
+    assert out(0.0) == (-limit if lo >= 0 else limit if up <= 0 else clipped_inverse(0.0))
+
+
+def test_transform_system_far_from_zero_starts_a_python_control_simulation():
+    """Issue 11: corridor 19 < y < 20.5, y = 0 gave eps = -1.8e308 and "algebraic loop detected"."""
+    phi = cb.eps_transform(cb.Corridor(19.0, 20.5), "logistic")
+    np.testing.assert_allclose(cb.transform_system(phi).output(0.0, [], [0.0]), -CAPS["logistic"],
+                               rtol=1e-15)
+    clsys = cb.closed_loop(cb.linear_plant([[0.0]], [[1.0]], [[1.0]], D=[[1.0]]), phi,
+                           cb.state_feedback([[0.0]], [[1.0]], [[1.0]], K=2.0))
+    at_zero = clsys.output(0.0, np.zeros(clsys.nstates), np.zeros(clsys.ninputs))
+    np.testing.assert_allclose(at_zero, [0.0, 2 * CAPS["logistic"], -CAPS["logistic"]], rtol=1e-15)
+    T = np.linspace(0.0, 2.0, 21)
+    resp = ct.input_output_response(clsys, T, np.ones((1, T.size)), [19.2])
+    y = np.asarray(resp.outputs)[0]
+    assert np.all((19.0 < y) & (y < 20.5)) and y[-1] > y[0]
+
+
+@pytest.mark.parametrize("margin", [1e-15, 1e-6, 0.25])
+def test_transform_system_margin_sets_the_cap(margin):
+    phi = cb.eps_transform(cb.Corridor(1e6, 1e6 + 1.0), "logistic")
+    block = cb.transform_system(phi, margin=margin)
+    cap = np.log((1 - margin) / margin)
+    np.testing.assert_allclose(block.output(0.0, [], [0.0]), -cap, rtol=1e-14)
+    np.testing.assert_allclose(block.output(0.0, [], [2e6]), cap, rtol=1e-14)
+
+
 @pytest.mark.parametrize("name", list(ex.BUILDERS))
 def test_closed_loop_is_finite_at_all_zero_signals(name):
     # python-control's first evaluation of the interconnection (the trap of STYLE.md).

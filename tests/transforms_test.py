@@ -740,3 +740,52 @@ def test_evaluate_on_matches_evaluate_and_checks_shapes():
         phi.evaluate_on(eps[:, :4], phi.band.evaluate(t))
     with pytest.raises(ValueError, match="^bounds must be"):
         phi.evaluate_on(eps, phi.band.evaluate(t)[:2])
+
+
+# -- far from zero: offsets up to 1e9, widths 1e-6 to 1e6 ----------------------------------------
+
+FAR = [(c, w) for c in [0.0, 128.0, 1e3, 1e6, 1e9, -1e6] for w in [1e-6, 1e-3, 1.0, 1e3, 1e6]
+       if w >= 16 * np.spacing(abs(c) + w)]  # the width spans at least 16 floats there
+
+
+@pytest.mark.parametrize("sigmoid", SIGMOID_NAMES)
+@pytest.mark.parametrize("lower, width", FAR)
+def test_accurate_in_relative_terms_far_from_zero(sigmoid, lower, width):
+    """phi, distances, margin and both round trips at any position and width (eq. (2_2)).
+
+    Errors are measured against the width and the output's float spacing, never
+    against 1 (the position's digits carry no information about eps).  The paper's
+    sigmoids only: the user sigmoids above cancel in their tails (0.5 - 0.5 + ...).
+    """
+    phi = cb.eps_transform(cb.Corridor(lower, lower + width), sigmoid)
+    lo, up = float(phi.band.lower(0.0)[0]), float(phi.band.upper(0.0)[0])
+    w = up - lo
+    sig = phi.sigmoid
+    eps = np.concatenate([-np.logspace(3, -3, 40), [0.0], np.logspace(-3, 3, 40)])
+    t = np.zeros(eps.size)
+    s, sc = sig.s(eps), sig.sc(eps)
+    y = phi.phi(eps[None], t)[0]
+    spacing = np.spacing(np.maximum(abs(lo), abs(up)))
+    # phi: the distance to the nearer bound is width s (or width (1 - s)), to the output's float.
+    near = np.where(eps >= 0, (up - y) - w * sc, (y - lo) - w * s)
+    assert np.all(np.abs(near) <= spacing)
+    assert np.all((lo <= y) & (y <= up))
+    below, above = phi.distances(eps[None], t)
+    np.testing.assert_allclose(below[0], w * s, rtol=2 * np.finfo(float).eps)
+    np.testing.assert_allclose(above[0], w * sc, rtol=2 * np.finfo(float).eps)
+    np.testing.assert_array_equal(phi.margin(eps[None], t)[0], np.minimum(below[0], above[0]))
+    # y -> eps -> y: to two floats of y plus |eps| ulps of the distance to the bound.
+    r = np.concatenate([np.logspace(-12, np.log10(0.5), 30), 1 - np.logspace(-12, np.log10(0.5), 30)])
+    ys = np.where(r < 0.5, lo + w * r, up - w * (1 - r))
+    ys = ys[(ys > lo) & (ys < up)]
+    e = phi.inverse(ys[None], np.zeros(ys.size))[0]
+    back = phi.phi(e[None], np.zeros(ys.size))[0]
+    distance = np.minimum(ys - lo, up - ys)
+    ulp = np.finfo(float).eps
+    assert np.all(np.abs(back - ys) <= 2 * np.spacing(np.abs(ys)) + 8 * ulp * (1 + np.abs(e)) * distance)
+    # eps -> y -> eps where the output resolves the distance: to one float of y in eps.
+    resolved = phi.margin(eps[None], t)[0] > 4 * spacing
+    e_back = phi.inverse(y[None], t)[0]
+    with np.errstate(divide="ignore"):  # dPhi/deps underflows to 0 for |eps| ~ 1000
+        allowed = 2 * spacing / phi.deps(eps[None], t)[0] + 8 * ulp * np.maximum(1.0, np.abs(eps))
+    assert np.all(np.abs(e_back - eps)[resolved] <= allowed[resolved])
