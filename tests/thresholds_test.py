@@ -213,23 +213,17 @@ def exit_time(lo, up, y0, direction, margin=EXIT_MARGIN):
 METHOD_TOLERANCES = {"LSODA": (1e-10, 1e-12), "RK45": (None, None), "Radau": (None, None),
                      "BDF": (1e-10, 1e-12)}
 
-#: A bug of simulate.py (not of the thresholds): Radau and BDF give up (step below the
-#: float spacing) at |eps| ~ 1e12-1e13, 1e-13 widths from the bound, and simulate's rule
-#: "a failure with |eps| past half the threshold is an exit" wants 2.5e13 for the rational
-#: sigmoid (eps ~ 1/(2 distance): half the threshold is twice the exit margin, where for
-#: the logistic it is 1e-7 widths), so it raises "the integrator failed while the output
-#: was inside the corridor".  Strict: the test fails once simulate's rule is relative.
-SIMULATE_RULE_BUG = pytest.mark.xfail(
-    raises=RuntimeError, strict=True,
-    reason="simulate's |eps| > limit/2 failure rule is not relative to the width")
-
-
 def _method_cases():
-    """(lower, sigmoid, method); the cases of the simulate bug once (each takes 4-8 s)."""
+    """(lower, sigmoid, method); the stiff methods on the rational sigmoid once (4-8 s each).
+
+    Radau and BDF stop at |eps| ~ 1e12-1e13 there (1e-13 widths from the bound, the step at
+    the float spacing); simulate takes a failure within sqrt(exit_margin) of the width as
+    the exit, the same rule for every sigmoid.
+    """
     for method in METHOD_TOLERANCES:
         for sigmoid in SIGMOIDS:
             if sigmoid == "rational" and method in ("Radau", "BDF"):
-                yield pytest.param(1e3, sigmoid, method, marks=SIMULATE_RULE_BUG)
+                yield 1e3, sigmoid, method
                 continue
             for lower in [0.0, 128.0, 1e3, 1e6]:
                 yield lower, sigmoid, method

@@ -234,13 +234,10 @@ def _check_options(build, executor, progress, chunk_size, method, checkpoint, on
 
 
 def _solver_options(method, rtol, atol, exit_margin):
-    return {
-        "method": method,
-        "rtol": as_positive("rtol", DEFAULTS.rtol if rtol is None else rtol),
-        "atol": as_positive("atol", DEFAULTS.atol if atol is None else atol),
-        "exit_margin": as_positive("exit_margin",
-                                   DEFAULTS.exit_margin if exit_margin is None else exit_margin),
-    }
+    """The batch solver's options, validated by :class:`~ctrlbounds.SimulationOptions`."""
+    checked = DEFAULTS.replace(rtol=rtol, atol=atol, exit_margin=exit_margin)
+    return {"method": method, "rtol": checked.rtol, "atol": checked.atol,
+            "exit_margin": checked.exit_margin}
 
 
 def _case_rows(points, names):
