@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from ctrlbounds.simulation.batch_rk import solve_batch  # noqa: E402
+from ctrlbounds.integrators.batch_rk import solve_batch  # noqa: E402
 
 DIM = 5
 T_END = 20.0

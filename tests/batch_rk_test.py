@@ -1,4 +1,4 @@
-"""Tests of ctrlbounds.simulation.batch_rk against scipy's solve_ivp (RK45)."""
+"""Tests of ctrlbounds.integrators.batch_rk against scipy's solve_ivp (RK45)."""
 
 import dataclasses
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ctrlbounds.simulation.batch_rk import BatchSolution, solve_batch
+from ctrlbounds.integrators.batch_rk import BatchSolution, solve_batch
 
 TOLERANCES = [(1e-9, 1e-12), (1e-6, 1e-9), (1e-4, 1e-7)]
 

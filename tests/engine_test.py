@@ -296,3 +296,37 @@ def test_sweep_over_user_plants_equals_a_loop(executor):
     for i, resp in enumerate(_loop_of_simulate(rows, T)):
         assert result.inside[i] == resp.inside
         assert result.min_margin[i] == resp.min_margin
+
+
+# -- corridors around a reference with kinks --------------------------------------------------
+REFERENCE = ([0.0, 1.0, 2.0, 4.0], [0.0, 0.0, 1.0, 1.0])  # kinks at 1 and 2
+
+
+def _tracking_case(p, offset=0.0):
+    """A scalar plant tracking a piecewise-linear reference, Theorem 2's law (the batch path)."""
+    A, B, L = [[p["a"]]], [[1.0]], [[1.0]]
+    times, values = REFERENCE
+    phi = cb.eps_transform(cb.reference_corridor((times, np.add(values, offset)), 0.2))
+    return (cb.closed_loop(cb.linear_plant(A, B, L), phi, cb.state_feedback(A, B, L, 3.0)),
+            [offset + 0.05])
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("offset", [0.0, 1e3])
+def test_reference_with_kinks_sweep_equals_simulate(offset):
+    """The kinks of the reference are restart points of both integrators."""
+    def build(p):
+        return _tracking_case(p, offset)
+
+    T = np.linspace(0.0, 4.0, 401)
+    result = cb.sweep(build, {"a": (-1.0, 1.0)}, T, n=4, progress=False, **TIGHT)
+    assert list(result.path) == ["batch"] * 4 and result.fraction_inside == 1.0
+    for i in range(4):
+        clsys, x0 = build({"a": result.params["a"][i]})
+        resp = cb.simulate(clsys, T, x0, **TIGHT)
+        assert resp.inside
+        np.testing.assert_allclose(result.min_margin[i], resp.min_margin, rtol=1e-6)
+    clsys, x0 = build({"a": 0.5})
+    resp = cb.simulate(clsys, T, x0, **TIGHT)
+    # after the ramp, eps -> 0 exponentially: y tends to the reference
+    np.testing.assert_allclose(resp.signal("y")[0, -1], offset + 1.0, atol=1e-3)

@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 import ctrlbounds as cb
 from ctrlbounds.simulation import FunctionSignal
 from ctrlbounds.sweeps import Choice, Interval, SweepResult, sweep
-from ctrlbounds.simulation.batch_radau import radau_tableau, solve_batch_radau
+from ctrlbounds.integrators.batch_radau import radau_tableau, solve_batch_radau
 from ctrlbounds.sweeps.space import SAMPLERS, as_space, sample_space
 from ctrlbounds.sweeps.batch_loop import BatchLoop, structure_key
 from ctrlbounds.simulation.signals import as_signal

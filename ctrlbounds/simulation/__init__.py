@@ -1,7 +1,7 @@
 """Simulation: disturbance signals, the fused eps-coordinate simulator, responses."""
 
-from .batch_radau import solve_batch_radau
-from .batch_rk import BatchSolution, solve_batch
+from ..integrators.batch_radau import solve_batch_radau
+from ..integrators.batch_rk import BatchSolution, solve_batch
 from .response import CorridorExit, CorridorResponse
 from .signals import (
     Constant,  # former name of ConstantSignal, kept importable (not in __all__)

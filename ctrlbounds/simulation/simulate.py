@@ -54,11 +54,8 @@ def check_horizon(T):
 
 def breakpoints(T, signal, band):
     """Restart times in ``(T[0], T[-1])``: the signal's jumps and the corridor's kinks."""
-    cuts = [np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)]
-    corridor_cuts = getattr(band, "breakpoints", None)
-    if corridor_cuts is not None:
-        cuts.append(np.asarray(corridor_cuts(T[0], T[-1]), dtype=float))
-    cuts = np.unique(np.concatenate(cuts))
+    cuts = np.unique(np.concatenate([np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float),
+                                     np.asarray(band.breakpoints(T[0], T[-1]), dtype=float)]))
     return cuts[(cuts > T[0]) & (cuts < T[-1])]
 
 

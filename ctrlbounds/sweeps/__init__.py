@@ -2,7 +2,7 @@
 
 - :mod:`.space` -- parameter spaces (intervals, finite lists), samplers, corners;
 - :mod:`.batch_loop` -- closed loops of one structure as one vectorized right-hand side,
-  integrated by :mod:`ctrlbounds.simulation.batch_radau` (Radau IIA over many cases);
+  integrated by :mod:`ctrlbounds.integrators.batch_radau` (Radau IIA over many cases);
 - :mod:`.result` -- :class:`SweepResult`, the per-case verdicts and margins;
 - :mod:`.sweep` -- :func:`sweep` itself: sampling, building, chunking, executors, progress.
 """

@@ -1,8 +1,8 @@
 """Many fused closed loops of one structure as one vectorized right-hand side.
 
-:class:`~ctrlbounds.simulation.fused.FusedLoop` writes a closed loop of
+:class:`~ctrlbounds.engine.loop.FusedLoop` writes a closed loop of
 known blocks as ``M x' = H [w; y; f] + M G phi(x, t)`` in the coordinates
-``w = (z, eps, xi)`` (see :mod:`ctrlbounds.simulation.fused`).  Cases of a
+``w = (z, eps, xi)`` (see :mod:`ctrlbounds.engine.loop`).  Cases of a
 parameter sweep usually differ only in the numbers: the same plant sizes,
 the same nonlinearity function, the same controller order.  Such cases form
 a *group*: their matrices are stacked into ``(., ., N)`` arrays and one call
@@ -19,7 +19,7 @@ transforms only through their interface (``evaluate_on``, ``curvature``,
 :func:`group_key` says which cases can share a group; :class:`BatchLoop`
 is the group's right-hand side and exit event; :func:`run_group`
 integrates a group with the stiff batch solver
-(:func:`~ctrlbounds.simulation.batch_radau.solve_batch_radau`, or ``"RK45"``) and returns
+(:func:`~ctrlbounds.integrators.batch_radau.solve_batch_radau`, or ``"RK45"``) and returns
 per-case outcomes computed exactly as :func:`ctrlbounds.simulate` does
 (margins from eps, ``phi.margin``, on the same output grid, the exit point
 appended).
@@ -33,13 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..blocks.transform_block import saturation_limit
-from ..simulation.batch_rk import solve_batch
+from ..integrators.batch_rk import solve_batch
 from ..engine.loop import FusedLoop
 from ..corridors.bounds import Bound
 from ..corridors.corridor import Corridor
 from ..transforms.base import Transform
 from ..transforms.sigmoids import Sigmoid
-from ..simulation.batch_radau import solve_batch_radau
+from ..integrators.batch_radau import solve_batch_radau
 
 __all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
 
@@ -494,7 +494,9 @@ def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callbac
     """
     loop = BatchLoop(specs, signal)
     limits = loop.exit_limits(T[0], exit_margin)
-    cuts = np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)
+    cuts = np.unique(np.concatenate(
+        [np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)]
+        + [np.asarray(phi.band.breakpoints(T[0], T[-1]), dtype=float) for phi in loop.phis]))
     solution = SOLVERS[method](
         loop, (T[0], T[-1]), loop.initial_states(x0s, T[0]), t_eval=T, rtol=rtol,
         atol=atol, breakpoints=cuts, event=loop.event(limits),

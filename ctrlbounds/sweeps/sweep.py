@@ -10,7 +10,7 @@ Speed.  Cases whose closed loops share a structure (same sizes, same
 nonlinearity function, same controller order: the usual case in a sweep)
 are integrated together by one vectorized right-hand side
 (:mod:`.batch_loop`) with a stiff batch solver
-(:mod:`ctrlbounds.simulation.batch_radau`), each case with its own step
+(:mod:`ctrlbounds.integrators.batch_radau`), each case with its own step
 size and exit event.  Closed loops with user blocks, and every case the
 batch solver could not finish, fall back to :func:`ctrlbounds.simulate`,
 one by one (``result.path`` says which).

@@ -25,9 +25,9 @@ iteration, and the Newton iterations of a step run until every case of it
 has converged or failed.
 
 Everything around the steps is shared with
-:func:`ctrlbounds.simulation.batch_rk.solve_batch` (argument checks,
+:func:`ctrlbounds.integrators.batch_rk.solve_batch` (argument checks,
 initial step selection, breakpoints, event location on the dense output,
-per-case failures, the :class:`~ctrlbounds.simulation.batch_rk.BatchSolution`
+per-case failures, the :class:`~ctrlbounds.integrators.batch_rk.BatchSolution`
 result), so :func:`solve_batch_radau` is a drop-in replacement for it.
 
 Examples
@@ -537,7 +537,7 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
     """Integrate ``N`` independent stiff ODE cases together with Radau IIA.
 
     Same arguments, conventions and result as
-    :func:`~ctrlbounds.simulation.batch_rk.solve_batch`; only the method
+    :func:`~ctrlbounds.integrators.batch_rk.solve_batch`; only the method
     differs (see the module docstring).
 
     Parameters
