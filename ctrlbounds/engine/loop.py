@@ -225,8 +225,9 @@ class EpsLoop(_Layout):
         control = self._control_function()
         has_f = self.plant.l > 0
         no_f = np.zeros(0)
-        empty, maximum, concatenate = np.empty, np.maximum, np.concatenate
+        empty, concatenate = np.empty, np.concatenate
         check = self._diagnose
+        eps_rate = eps_rate_function(v)
         linear = self.linear
         if linear:
             M, W = self._M, self._W
@@ -249,12 +250,11 @@ class EpsLoop(_Layout):
             else:
                 out[:p] = dx
                 rate = output_rate(t, x, dx)
-            # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
-            eps_dot = (rate - d_t) / maximum(d_eps, _TINY)
+            eps_dot = eps_rate(rate - d_t, d_eps)                     # (2_3)
             out[e0:e1] = eps_dot
             if q:
                 out[e1:] = xi_dot
-            if not _finite_sum(eps_dot, xi_dot):
+            if not _finite_sum(out[e0:e1], xi_dot):
                 check(t, w, x, u, dx, xi_dot, d_eps)
             return out
 
@@ -310,6 +310,32 @@ class EpsLoop(_Layout):
                     f"[{', '.join(f'{float(a):.6g}' for a in np.ravel(value))}] at t={t:.9g}, "
                     f"state [{', '.join(f'{float(a):.6g}' for a in np.ravel(state))}]"
                 )
+
+
+#: Largest |eps'| the loops return: beyond any value of a state inside the exit threshold,
+#: small enough that LSODA's difference Jacobian stays finite (it accepts NaN steps).
+RATE_BOUND = 1e100
+
+
+def eps_rate_function(v):
+    """``rate(num, d_eps) -> eps'``: ``num / (dPhi/deps)`` of (2_3), bounded by :data:`RATE_BOUND`.
+
+    ``dPhi/deps`` underflows to 0 only far beyond the exit threshold; there the
+    rate is capped at ``RATE_BOUND`` in magnitude (the sign of ``num``).  One
+    channel, the common case, is computed on Python floats (a quarter of the
+    cost of the four small-array operations of the general case).
+    """
+    if v == 1:
+        def rate(num, d_eps):
+            n, d = num.item(0), d_eps.item(0)
+            floor = abs(n) / RATE_BOUND
+            return n / (d if d > floor else (floor if floor > 0.0 else _TINY))
+        return rate
+    maximum, absolute = np.maximum, np.abs
+
+    def rates(num, d_eps):
+        return num / maximum(maximum(d_eps, absolute(num) / RATE_BOUND), _TINY)
+    return rates
 
 
 def _finite_sum(*arrays):
@@ -398,7 +424,8 @@ class FusedLoop(_Layout):
         Ac, Bc = self.law.Ac, self.law.Bc
         no_f = np.zeros(0)
         has_f = self.model.l > 0
-        concatenate, empty, maximum = np.concatenate, np.empty, np.maximum
+        concatenate, empty = np.concatenate, np.empty
+        eps_rate = eps_rate_function(v)
 
         def rhs(t, w):
             eps = w[nz:nz + v]
@@ -410,7 +437,7 @@ class FusedLoop(_Layout):
             out = empty(size)
             out[:nz] = Mdx[:nz]
             # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
-            out[nz:nz + v] = (Mdx[nz:] - d_t) / maximum(d_eps, _TINY)
+            out[nz:nz + v] = eps_rate(Mdx[nz:] - d_t, d_eps)           # (2_3)
             if Ac is not None:
                 out[nz + v:] = Ac @ w[nz + v:] + Bc @ eps
             return out

@@ -16,10 +16,11 @@ not, and why:
 - the segment may start past the threshold: an exit at its start;
 - the right-hand side overflows for trial states far past the threshold,
   LSODA's difference-quotient Jacobian then holds inf and NaN, and LSODA
-  *accepts* a NaN step (NaN passes its error test).  The right-hand side is
-  clipped to ``+-1e100`` (beyond any value of an accepted state inside the
-  threshold), and a non-finite state is reported as a failure, never
-  integrated on;
+  *accepts* a NaN step (NaN passes its error test).  The right-hand side
+  must therefore stay finite there (the closed loops of
+  :mod:`ctrlbounds.engine.loop` cap ``|eps'|`` at ``1e100``, beyond any value
+  of a state inside the threshold), and a non-finite state is reported as a
+  failure, never integrated on;
 - the work is bounded: at most ``max_steps`` steps, and a step that does not
   advance time for ``_STALL`` consecutive steps ends the run, each with a
   message naming the time;
@@ -39,9 +40,6 @@ __all__ = ["Segment", "integrate_segment", "METHODS", "solver_class"]
 
 METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF,
            "LSODA": LSODA}
-
-#: Bound on the right-hand side (see the module notes).
-RHS_BOUND = 1e100
 
 #: Accepted steps in a row that may leave t unchanged before the run is ended.
 _STALL = 100
@@ -122,13 +120,7 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
     g_old = leaving(w)
     if not g_old > 0:
         return result(1, a, w, "the segment starts past the exit threshold", 0)
-    maximum, minimum = np.maximum, np.minimum
-
-    def bounded(t, state):
-        out = rhs(t, state)
-        return minimum(maximum(out, -RHS_BOUND, out=out), RHS_BOUND, out=out)
-
-    solver = solver_class(method)(bounded, a, w, b, **settings)
+    solver = solver_class(method)(rhs, a, w, b, **settings)
     t_old, w_old, i, steps, stalled = a, w, 0, 0, 0
     while solver.status == "running":
         if steps >= max_steps:
