@@ -128,3 +128,65 @@ def test_a_smooth_disturbance_does_not_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         cb.simulate(clsys, 10.0, [0.0], f=lambda t: np.sin(3 * np.asarray(t)))
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize(
+    "f, error, match",
+    [
+        (lambda t: np.ones((2, np.size(t))), ValueError, r"shape"),
+        (lambda t: 1j * np.ones(np.shape(t)), TypeError, r"complex"),
+        (lambda t: np.nan * np.ones(np.shape(t)), ValueError, r"non-finite.*t=0"),
+    ],
+    ids=["wrong-shape", "complex", "nan"],
+)
+def test_bad_disturbances_are_refused_with_a_clear_message(f, error, match):
+    clsys = drift_loop(-1.0, 2.0, gain=1.0)
+    with pytest.raises(error, match=match) as info:
+        cb.simulate(clsys, 1.0, [0.0], f=f)
+    assert "numpy" not in info.traceback[-1].path.as_posix()  # not deep inside numpy
+
+
+@pytest.mark.timeout(30)
+def test_a_non_vectorized_disturbance_runs_pointwise():
+    """``if t > 1`` cannot take an array of times: it is evaluated pointwise, not refused."""
+    clsys = drift_loop(-1.0, 2.0, gain=1.0)
+    step = cb.FunctionSignal(lambda t: 0.5 if t > 1 else 0.0, breakpoints=[1.0])
+    resp = cb.simulate(clsys, np.linspace(0, 3, 31), [0.0], f=step, **TIGHT)
+    np.testing.assert_array_equal(resp.inputs[0], np.where(resp.time > 1, 0.5, 0.0))
+    assert resp.inside
+
+
+@pytest.mark.timeout(30)
+def test_a_declared_short_pulse_is_integrated_exactly():
+    """A 3 ms pulse between 10 ms output samples: x' = f moves x by exactly its area."""
+    clsys = drift_loop(-1.0, 2.0, gain=0.0)
+    pulse = cb.FunctionSignal(lambda t: np.where((np.asarray(t) >= 1.001) & (np.asarray(t) < 1.004), 100.0, 0.0),
+                              breakpoints=[1.001, 1.004])
+    resp = cb.simulate(clsys, np.linspace(0, 2, 201), [0.0], f=pulse, **TIGHT)
+    np.testing.assert_allclose(resp.signal("y")[0, -1], 0.3, atol=1e-9)
+
+
+@pytest.mark.parametrize("times", [[], [np.nan], [[0.0, 1.0]]], ids=["empty", "nan", "2-D"])
+def test_check_times_that_check_nothing_are_refused(times):
+    with pytest.raises(ValueError, match=r"check_times"):
+        cb.Corridor(-1.0, 1.0, check_times=times)
+
+
+def test_an_unresolvable_corridor_is_refused():
+    with pytest.raises(ValueError, match=r"resolv"):
+        cb.Corridor(1e9, 1e9 + 1e-7)
+
+
+@pytest.mark.timeout(60)
+def test_a_nonlinear_output_that_returns_nan_is_named():
+    plant = ct.nlsys(lambda t, x, u, p: [1.0 + u[0]],
+                     lambda t, x, u, p: [np.sqrt(0.5 - x[0]) if x[0] <= 0.5 else np.nan], states=1,
+                     inputs=["u[0]"], outputs=["y[0]"], name="logplant")
+    ctrl = ct.nlsys(None, lambda t, x, u, p: [0.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"],
+                    name="ctrl")
+    clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(-10.0, 10.0)), ctrl)
+    with np.errstate(all="ignore"):
+        with pytest.raises(cb.BlockError, match=r"^the output function of the plant 'logplant' "
+                                                r"returned a non-finite value"):
+            cb.simulate(clsys, 2.0, [0.0])

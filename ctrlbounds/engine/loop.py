@@ -124,6 +124,9 @@ class EpsLoop(_Layout):
     def initial_state(self, x0, xi0, t0):
         """``w0`` for plant state `x0` (inside the corridor: checked by the caller)."""
         y0 = self.plant.output(t0, x0)
+        if not np.all(np.isfinite(y0)):
+            raise BlockError(f"the output function of the plant {self.plant.system.name!r} "
+                             f"returned a non-finite value {y0.tolist()} at t={t0:.9g}")
         eps0 = self.phi.inverse(y0, t0)
         part = self.N @ x0 if self.linear else x0
         return np.concatenate([part, eps0, xi0])
@@ -289,10 +292,7 @@ class EpsLoop(_Layout):
         output = self.plant.output
 
         def nonlinear(t, x, dx):
-            scale = max(1.0, float(np.max(np.abs(x)))) if x.size else 1.0
-            speed = max(1.0, float(np.max(np.abs(dx))) / scale) if x.size else 1.0
-            h = _H_STEP * scale / speed
-            h = min(h, _H_STEP * max(1.0, abs(t)))
+            h = _difference_step(t, x, dx)
             return (output(t + h, x + h * dx) - output(t - h, x - h * dx)) / (2.0 * h)
 
         return nonlinear
@@ -300,9 +300,14 @@ class EpsLoop(_Layout):
     def _diagnose(self, t, w, x, u, dx, xi_dot, d_eps):
         """Raise a :class:`BlockError` when a block, not the exit, made ``w'`` non-finite."""
         name_p, name_c = self.plant.system.name, self.controller.system.name
-        for what, value, role, name in (("output u", u, "controller", name_c),
-                                        ("update function", dx, "plant", name_p),
-                                        ("update function", xi_dot, "controller", name_c)):
+        checks = [("output u", u, "controller", name_c), ("update function", dx, "plant", name_p),
+                  ("update function", xi_dot, "controller", name_c)]
+        if not self.linear and np.all(np.isfinite(dx)):
+            h = _difference_step(t, x, dx)
+            for side in (-h, h):  # the points of the directional difference
+                checks.append(("output function", self.plant.output(t + side, x + side * dx),
+                               "plant", name_p))
+        for what, value, role, name in checks:
             if not np.all(np.isfinite(value)):
                 state = w[self.xi] if role == "controller" else x
                 raise BlockError(
@@ -336,6 +341,17 @@ def eps_rate_function(v):
     def rates(num, d_eps):
         return num / maximum(maximum(d_eps, absolute(num) / RATE_BOUND), _TINY)
     return rates
+
+
+def _difference_step(t, x, dx):
+    """Step ``h`` of the directional difference of ``h(t, x)`` along ``(1, x')``.
+
+    About ``eps^(1/3)`` relative to the state's scale, smaller when ``x'`` is
+    fast, and never more than ``6e-6 max(1, |t|)`` in time.
+    """
+    scale = max(1.0, float(np.max(np.abs(x)))) if x.size else 1.0
+    speed = max(1.0, float(np.max(np.abs(dx))) / scale) if x.size else 1.0
+    return min(_H_STEP * scale / speed, _H_STEP * max(1.0, abs(t)))
 
 
 def _finite_sum(*arrays):
