@@ -47,12 +47,6 @@ _STALL = 100
 _XTOL = 4 * np.finfo(float).eps
 
 
-def _finite(w):
-    """True when every entry of the vector `w` is finite (a float sum: cheap for small states)."""
-    total = sum(w.tolist())
-    return total - total == 0.0
-
-
 class Segment(NamedTuple):
     """One integrated segment: outputs ``t``, ``y`` and how it ended.
 
@@ -95,7 +89,9 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
     t_eval : ndarray
         Output times inside `span` (sorted).
     leaving : callable
-        ``leaving(w) -> float``: positive while no exit; never NaN.
+        ``leaving(w) -> float``: positive while no exit; never NaN.  `w` is
+        a state as an array or as a list of floats (``w.tolist()``, the
+        cheap form after each step).
     method : str or OdeSolver class
     max_steps : int
         Most accepted steps in this segment.
@@ -131,12 +127,18 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
             return result(-1, solver.t, solver.y, message or "the solver failed", steps)
         steps += 1
         t_new, w_new = solver.t, solver.y
-        if not _finite(w_new):
+        values = w_new.tolist()
+        total = sum(values)
+        if total - total != 0.0:  # a NaN or an infinity somewhere in the state
             return result(-1, t_old, w_old, "the solver produced a non-finite state", steps)
-        stalled = stalled + 1 if t_new == t_old else 0
-        if stalled > _STALL:
-            return result(-1, t_old, w_old, f"the step size fell to zero at t={t_old:.17g}", steps)
-        g_new = leaving(w_new)
+        if t_new == t_old:
+            stalled += 1
+            if stalled > _STALL:
+                return result(-1, t_old, w_old, f"the step size fell to zero at t={t_old:.17g}",
+                              steps)
+        else:
+            stalled = 0
+        g_new = leaving(values)
         crossed = not g_new > 0
         sol, t_stop, w_stop = None, t_new, w_new
         if crossed and t_new > t_old:

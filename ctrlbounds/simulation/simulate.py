@@ -253,7 +253,7 @@ def _run(clsys, loop, T, X0, signal, options):
 
     def leaving(state):
         """``min_k (limit_k - |eps_k|)``: positive inside, never NaN (NaN counts as past)."""
-        g = min(lim - abs(state.item(k)) for k, lim in thresholds)
+        g = min(lim - abs(float(state[k])) for k, lim in thresholds)
         return g if g == g else -np.inf
 
     times, states, exit_time = [], [], None
@@ -322,9 +322,10 @@ class _Watch:
         return at
 
     def __call__(self, t_old, w_old, t_new, w_new):
-        if not self.active or self.memo[0] != t_new:
+        memo = self.memo
+        if memo[0] != t_new or not self.active:
             return
-        f_new = self.memo[1].tolist()
+        f_new = memo[1].tolist()
         previous, self.previous = self.previous, (t_new, f_new)
         if previous is None or previous[0] != t_old:
             return
