@@ -84,8 +84,7 @@ def cruise():
         inputs=["u[0]", "f[0]"], outputs=["y[0]"])
     ctrl = ct.nlsys(None, lambda t, x, u, p: [0.25 - 0.25 * np.tanh(u[0])],
                     inputs=["eps[0]"], outputs=["u[0]"], name="ctrl")
-    band = cb.Corridor(lambda t: reference(t) - 1.0, lambda t: reference(t) + 1.0,
-                       lambda t: dreference(t), lambda t: dreference(t))
+    band = cb.reference_corridor(([0.0, 10.0, 15.0, 20.0], [20.0, 20.0, 22.0, 22.0]), 1.0)
     phi = cb.eps_transform(band, "logistic")
     clsys = cb.closed_loop(vehicle, phi, ctrl)
 
