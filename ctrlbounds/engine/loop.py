@@ -131,9 +131,13 @@ class EpsLoop(_Layout):
         part = self.N @ x0 if self.linear else x0
         return np.concatenate([part, eps0, xi0])
 
+    def output(self, t, x):
+        """``y = h(t, x)`` of the plant, ``(v,)``."""
+        return self.plant.output(t, x)
+
     def plant_state(self, w, y):
         """``x`` from a state (or trajectory) `w` whose output is `y`."""
-        return self.Wz @ w[: self.p] + self.Wy @ y if self.linear else w[: self.p]
+        return self._W @ np.concatenate([w[: self.p], y]) if self.linear else w[: self.p]
 
     def _direct_law(self):
         """The controller's :class:`LinearLaw`, when it can replace the block's own function.
@@ -171,7 +175,6 @@ class EpsLoop(_Layout):
             return lambda eps, y, t, x, f: eps
         read = sorted({j for kind, j in sources if kind == "plant"})
         rows = self.plant.output_matrix[read] if read else np.zeros((0, self.n))
-        position = {}
         if not np.any(np.isnan(rows)):
             position = {j: 2 * v + r for r, j in enumerate(read)}
         else:
@@ -258,7 +261,7 @@ class EpsLoop(_Layout):
             if q:
                 out[e1:] = xi_dot
             if not _finite_sum(out[e0:e1], xi_dot):
-                check(t, w, x, u, dx, xi_dot, d_eps)
+                check(t, w, x, u, dx, xi_dot)
             return out
 
         return rhs
@@ -297,7 +300,7 @@ class EpsLoop(_Layout):
 
         return nonlinear
 
-    def _diagnose(self, t, w, x, u, dx, xi_dot, d_eps):
+    def _diagnose(self, t, w, x, u, dx, xi_dot):
         """Raise a :class:`BlockError` when a block, not the exit, made ``w'`` non-finite."""
         name_p, name_c = self.plant.system.name, self.controller.system.name
         checks = [("output u", u, "controller", name_c), ("update function", dx, "plant", name_p),
@@ -397,6 +400,10 @@ class FusedLoop(_Layout):
         """``w0 = (N x0, Phi^-1(L x0, t0), xi0)``; `x0` must be inside (checked by the caller)."""
         eps0 = self.phi.inverse(self.model.L @ x0, t0)
         return np.concatenate([self.N @ x0, eps0, xi0])
+
+    def output(self, t, x):
+        """``y = L x``, ``(v,)``."""
+        return self.model.L @ x
 
     def plant_state(self, w, y):
         """``x = Wz z + Wy y``."""

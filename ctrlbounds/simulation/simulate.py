@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from .._validation import as_positive, as_time_grid, as_vector
+from .._validation import as_positive, as_time_grid, as_vector, reject_unknown_kwargs
 from ..blocks.transform_block import saturation_limit
 from ..integrators.stepping import integrate_segment
 from .options import DEFAULTS, SimulationOptions
@@ -90,7 +90,8 @@ def check_initial(phi, y0, t0):
 def initial_states(clsys, x0):
     """The closed loop's initial state from the plant's (controller states zero) or all of it."""
     spec = clsys.spec
-    n_plant, n_total = spec.plant_dynamics.n, n_plant_and_ctrl(spec)
+    n_plant = spec.plant_dynamics.n
+    n_total = n_plant + spec.controller_dynamics.q
     x0 = as_vector("x0", x0)
     if x0.size == n_plant:
         return np.concatenate([x0, np.zeros(n_total - n_plant)])
@@ -104,10 +105,6 @@ def initial_states(clsys, x0):
     )
 
 
-def n_plant_and_ctrl(spec):
-    return spec.plant_dynamics.n + spec.controller_dynamics.q
-
-
 def initial_output(clsys, X0, t0=0.0):
     """``y(t0)`` of the closed loop's plant for the full initial state `X0`."""
     plant = clsys.spec.plant_dynamics
@@ -115,7 +112,8 @@ def initial_output(clsys, X0, t0=0.0):
 
 
 def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=None,
-             exit_margin=None, max_step=None, max_steps=None, on_exit="raise", **kwargs):
+             exit_margin=None, max_step=None, max_steps=None, jump_warning=None,
+             on_exit="raise", **kwargs):
     """Simulate a corridor closed loop from :func:`~ctrlbounds.closed_loop`.
 
     Parameters
@@ -155,6 +153,10 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
     max_steps : int, optional
         Most accepted steps (default 500000); a run that needs more ends
         with a ``RuntimeError`` naming the time reached.
+    jump_warning : float, optional
+        Warn (:class:`DisturbanceJumpWarning`) when a disturbance channel
+        changes between two accepted steps by more than this times
+        ``1 + max |f|`` seen so far (default 0.5; ``inf``: never).
     on_exit : {"raise", "return"}
         On a corridor exit raise :class:`~ctrlbounds.CorridorExit`
         (default) or return the truncated response with ``inside=False``.
@@ -205,11 +207,9 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
             "clsys must come from cb.closed_loop (it records the corridor and the blocks); "
             "for other systems use control.input_output_response"
         )
+    reject_unknown_kwargs("simulate", kwargs)
     options = DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin,
-                               max_step=max_step, max_steps=max_steps,
-                               **_pop_known(kwargs, ("jump_warning",)))
-    if kwargs:
-        raise TypeError(f"simulate() got unexpected keyword argument(s): {', '.join(sorted(kwargs))}")
+                               max_step=max_step, max_steps=max_steps, jump_warning=jump_warning)
     if on_exit not in _ON_EXIT:
         raise ValueError(f"on_exit must be one of {_ON_EXIT}, got {on_exit!r}")
     T = time_grid(T)
@@ -223,23 +223,13 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
     loop = spec.loop(params)
     X0 = initial_states(clsys, x0)
     n_plant = spec.plant_dynamics.n
-    check_initial(phi, loop_output(loop, X0[:n_plant], T[0]), T[0])
+    check_initial(phi, loop.output(T[0], X0[:n_plant]), T[0])
     response = _run(clsys, loop, T, X0, signal, options)
     if response.t_exit is not None and on_exit == "raise":
         k = response.exit_channel
         raise CorridorExit(response.t_exit, k, response.exit_value,
                            float(response.lower[k, -1]), float(response.upper[k, -1]), response)
     return response
-
-
-def _pop_known(kwargs, names):
-    return {name: kwargs.pop(name) for name in names if name in kwargs}
-
-
-def loop_output(loop, x0, t0):
-    """``y(t0)`` from the loop's plant."""
-    plant = getattr(loop, "plant", None)
-    return plant.output(t0, x0) if plant is not None else loop.model.L @ x0
 
 
 # -- the run ---------------------------------------------------------------------------------
