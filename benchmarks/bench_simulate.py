@@ -71,8 +71,8 @@ def example5():
     D = np.array([[1.0], [1.0]])
     L = np.array([[1.0, 2.0]])
     x0 = [2.0, 1.0]
-    band = cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0)
-    phi = cb.eps_transform(band, "logistic")
+    corridor = cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0)
+    phi = cb.eps_transform(corridor, "logistic")
     clsys = cb.closed_loop(cb.linear_plant(A, B, L, D), phi, cb.state_feedback(A, B, L, 1.0))
     LA, LB = (L @ A)[0], (L @ B)[0, 0]
 
@@ -108,7 +108,7 @@ def example6():
     x0 = np.array([5 / 3, 2 / 3, -1.0])
     g0 = float(np.linalg.norm(L @ x0)) + 0.01
     phi = cb.eps_transform(cb.corridor_5_11(g0), "logistic")
-    plant = cb.sector_plant(A, G, lambda x, t: np.sin(x), B, L, D[:, None])
+    plant = cb.sector_plant(A, B, L, D[:, None], G=G, nonlinearity=lambda x, t: np.sin(x))
     clsys = cb.closed_loop(plant, phi, cb.output_feedback(K1, K2))
 
     def make_rhs(d):
@@ -204,7 +204,7 @@ def main(argv=None):
         clsys, w0, make_rhs, y_of, n_plant = build()
         x0 = w0[:n_plant]
         (t_cb, t_base), (resp, W) = median_times(
-            [lambda: cb.simulate(clsys, T, x0, f), lambda: integrate_segments(make_rhs, w0, segments)],
+            [lambda: cb.simulate(clsys, T, f, x0), lambda: integrate_segments(make_rhs, w0, segments)],
             args.repeats)
         gap = float(np.max(np.abs(resp.signal("y") - y_of(W))))
         t_ct, _ = median_time(

@@ -55,7 +55,7 @@ def build(p):
     A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [p["a1"], p["a2"], p["a3"]]])
     G = np.zeros((3, 3))
     G[2] = [p["g1"], p["g2"], p["g3"]]
-    plant = cb.sector_plant(A, G, lambda x, t: np.sin(x), p["b"] * B_NOMINAL, L, D)
+    plant = cb.sector_plant(A, p["b"] * B_NOMINAL, L, D, G=G, nonlinearity=lambda x, t: np.sin(x))
     return cb.closed_loop(plant, PHI, CTRL), X0
 
 
@@ -72,7 +72,7 @@ def run_loop(result, f):
     inside, margins = [], []
     for i in range(len(result)):
         clsys, x0 = build(result.case(i).params)
-        resp = cb.simulate(clsys, T_END, x0, f, on_exit="return")
+        resp = cb.simulate(clsys, T_END, f, x0, on_exit="return")
         inside.append(resp.inside)
         margins.append(resp.min_margin)
     return np.array(inside), np.array(margins)

@@ -84,8 +84,8 @@ def cruise():
         inputs=["u[0]", "f[0]"], outputs=["y[0]"])
     ctrl = ct.nlsys(None, lambda t, x, u, p: [0.25 - 0.25 * np.tanh(u[0])],
                     inputs=["eps[0]"], outputs=["u[0]"], name="ctrl")
-    band = cb.reference_corridor(([0.0, 10.0, 15.0, 20.0], [20.0, 20.0, 22.0, 22.0]), 1.0)
-    phi = cb.eps_transform(band, "logistic")
+    corridor = cb.reference_corridor(([0.0, 10.0, 15.0, 20.0], [20.0, 20.0, 22.0, 22.0]), 1.0)
+    phi = cb.eps_transform(corridor, "logistic")
     clsys = cb.closed_loop(vehicle, phi, ctrl)
 
     def make_rhs(theta):
@@ -125,7 +125,7 @@ def main(argv=None):
         user = cb.closed_loop(user_plant(), clsys.spec.transform, clsys.spec.controller)
         x0 = w0[:n_plant]
         (t_user, t_blocks, t_base), (r_user, r_blocks, W) = median_times(
-            [lambda: cb.simulate(user, T, x0, f), lambda: cb.simulate(clsys, T, x0, f),
+            [lambda: cb.simulate(user, T, f, x0), lambda: cb.simulate(clsys, T, f, x0),
              lambda: integrate_segments(make_rhs, w0, segments)], args.repeats)
         assert r_user.path == "functions" and r_blocks.path == "matrix"
         gap = float(np.max(np.abs(r_user.signal("y") - r_blocks.signal("y"))))
@@ -135,7 +135,7 @@ def main(argv=None):
     w0 = np.array([20.0, 0.0])
     slope = slope_signal()
     (t_user, t_base), (resp, W) = median_times(
-        [lambda: cb.simulate(clsys, T, x0, slope), lambda: integrate_segments(make_rhs, w0, slope_segments())],
+        [lambda: cb.simulate(clsys, T, slope, x0), lambda: integrate_segments(make_rhs, w0, slope_segments())],
         args.repeats)
     assert resp.inside
     rows.append(("cruise", t_user, float("nan"), t_base, float(np.max(np.abs(resp.signal("y") - W[0])))))

@@ -43,8 +43,6 @@ from .transforms import (
     eps_transform,
 )
 from .blocks import (
-    LinearLaw,
-    PlantModel,
     linear_plant,
     output_feedback,
     relative_degree_feedback,
@@ -52,7 +50,7 @@ from .blocks import (
     state_feedback,
     transform_system,
 )
-from .engine import BlockError, ClosedLoopSpec, closed_loop
+from .engine import BlockError, closed_loop
 from .simulation import (
     ConstantSignal,
     CorridorExit,
@@ -73,7 +71,7 @@ from .plotting import plot_corridor, plot_response
 from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
 from . import lmi
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "Bound",
@@ -93,9 +91,6 @@ __all__ = [
     "Transform",
     "check_conditions",
     "eps_transform",
-    "ClosedLoopSpec",
-    "LinearLaw",
-    "PlantModel",
     "closed_loop",
     "linear_plant",
     "output_feedback",

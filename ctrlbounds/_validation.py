@@ -17,7 +17,6 @@ __all__ = [
     "as_finite_scalar",
     "as_positive",
     "as_time_grid",
-    "reject_unknown_kwargs",
     "frozen_array",
 ]
 
@@ -31,11 +30,6 @@ def frozen_array(value, dtype=float):
     return arr
 
 
-def reject_unknown_kwargs(func_name, kwargs):
-    """Raise ``TypeError`` for leftover keyword arguments (python-control style)."""
-    if kwargs:
-        names = ", ".join(sorted(kwargs))
-        raise TypeError(f"{func_name}() got unexpected keyword argument(s): {names}")
 
 
 def _as_float_array(name, value):

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import reject_unknown_kwargs
 
 __all__ = ["plot_corridor", "plot_response"]
 
@@ -30,7 +29,8 @@ def _as_list(responses):
     return list(responses) if isinstance(responses, (list, tuple)) else [responses]
 
 
-def plot_response(responses, signals=("y",), *, labels=None, axes=None, title=None, **kwargs):
+def plot_response(responses, signals=("y",), *, labels=None, axes=None, title=None,
+                  figsize=None):
     """Plot responses, each output channel with its corridor shaded.
 
     Parameters
@@ -45,14 +45,14 @@ def plot_response(responses, signals=("y",), *, labels=None, axes=None, title=No
     axes : sequence of matplotlib Axes, optional
         Axes to draw on (one per panel); new figure if omitted.
     title : str, optional
+        Title of the figure.
     figsize : tuple, optional
+        Figure size in inches when a new figure is made.
 
     Returns
     -------
     numpy.ndarray of Axes
     """
-    figsize = kwargs.pop("figsize", None)
-    reject_unknown_kwargs("plot_response", kwargs)
     import matplotlib.pyplot as plt
 
     responses = _as_list(responses)

@@ -88,7 +88,7 @@ def example6(gamma=1.0, K1=K1_6, K2=K2_6):
     """Example 6: Theorem 3's output feedback (5_2) on the sector plant (5_1)."""
     g0 = float(np.linalg.norm(L6 @ X06)) + 0.01
     phi = cb.eps_transform(cb.corridor_5_11(g0))
-    plant = cb.sector_plant(A6, G6, lambda x, t: np.sin(x), B6, L6, D=D6)
+    plant = cb.sector_plant(A6, B6, L6, G=G6, nonlinearity=lambda x, t: np.sin(x), D=D6)
     clsys = cb.closed_loop(plant, phi, cb.output_feedback(K1, K2, gamma=gamma))
     return Loop(clsys, phi, X06, A6, B6, L6, D6, {"G": G6, "g0": g0})
 
@@ -168,4 +168,4 @@ def response(name, noisy):
     """``cb.simulate`` of loop `name` over ``T_GRID``, with f = 0 or the noise (2_10)."""
     example = loop(name)
     f = disturbance() if noisy else None
-    return cb.simulate(example.clsys, T_GRID, example.x0, f)
+    return cb.simulate(example.clsys, T_GRID, f, example.x0)

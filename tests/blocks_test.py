@@ -24,6 +24,11 @@ def _sfb(A, B, L, K):
 # -- plants ---------------------------------------------------------------------------
 
 
+def sector_plant(A, G, nonlinearity, B, L):
+    """cb.sector_plant with the matrices in one tuple (its G and nonlinearity are keywords)."""
+    return cb.sector_plant(A, B, L, G=G, nonlinearity=nonlinearity)
+
+
 @pytest.mark.parametrize(
     "A, B, L, D",
     [(ex.A5, ex.B5, ex.L5, ex.D5), (ex.A7, ex.B7, ex.L7, ex.D7), (ex.AM, ex.BM, ex.LM, ex.DM)],
@@ -50,7 +55,7 @@ def test_linear_plant_without_disturbance_has_no_f_input():
 
 
 def test_sector_plant_is_5_1():
-    plant = cb.sector_plant(ex.A6, ex.G6, lambda x, t: np.sin(x), ex.B6, ex.L6, D=ex.D6)
+    plant = cb.sector_plant(ex.A6, ex.B6, ex.L6, G=ex.G6, nonlinearity=lambda x, t: np.sin(x), D=ex.D6)
     assert plant.output_labels == ["y[0]", "y[1]"]  # the state is unmeasured in (5_1)
     x, u, f = RNG.normal(size=3), RNG.normal(size=2), RNG.normal(size=1)
     np.testing.assert_allclose(
@@ -64,7 +69,7 @@ def test_sector_plant_is_5_1():
 
 
 def _corridor_values(phi, t):
-    lo, up = float(phi.band.lower(t)[0]), float(phi.band.upper(t)[0])
+    lo, up = float(phi.corridor.lower(t)[0]), float(phi.corridor.upper(t)[0])
     return lo, up, [
         -np.inf, -1e300, -10.0, 0.0, lo - 1e-9, lo, np.nextafter(lo, up), 0.5 * (lo + up),
         lo + 0.999 * (up - lo), np.nextafter(up, lo), up, up + 1e-12, 10.0, 1e300, np.inf,
@@ -102,7 +107,7 @@ def test_transform_system_finite_hypothesis(y, t):
 
 def test_transform_system_channels_saturate_independently():
     phi = ex.loop("example6").phi
-    lo, up = phi.band.lower(0.0), phi.band.upper(0.0)
+    lo, up = phi.corridor.lower(0.0), phi.corridor.upper(0.0)
     eps = cb.transform_system(phi).output(0.0, [], [0.5 * (lo[0] + up[0]), up[1] + 5.0])
     np.testing.assert_allclose(eps[0], 0.0, atol=1e-12)  # the midpoint is Phi(0, t)
     assert eps[1] == saturation_limit(phi, 0.0)[1]
@@ -125,7 +130,7 @@ def test_transform_system_saturates_relative_to_the_corridor(sigmoid, lower):
     block = cb.transform_system(phi)
     limit = CAPS[sigmoid]
     np.testing.assert_allclose(saturation_limit(phi, 0.0), limit, rtol=1e-15)
-    lo, up = float(phi.band.lower(0.0)[0]), float(phi.band.upper(0.0)[0])
+    lo, up = float(phi.corridor.lower(0.0)[0]), float(phi.corridor.upper(0.0)[0])
 
     def out(y):
         eps = block.output(0.0, [], [y])
@@ -320,11 +325,11 @@ SIN = lambda x, t: np.sin(x)  # noqa: E731
         (cb.linear_plant, (A5, B5, [[1, 2, 3]]), r"^L must have shape \?x2, got shape 1x3"),
         (cb.linear_plant, (A5, B5, L5, [[1], [1], [1]]), r"^D must have shape 2x\?, got shape 3x1"),
         (cb.linear_plant, (A5, B5, [[1, 2], [2, 4]]), r"^L must have full row rank 2"),
-        (cb.sector_plant, (ex.A6, [[0.1, 0.1, 0.1]], SIN, ex.B6, ex.L6),
+        (sector_plant, (ex.A6, [[0.1, 0.1, 0.1]], SIN, ex.B6, ex.L6),
          r"^G must have shape 3x\?, got shape 1x3"),
-        (cb.sector_plant, (ex.A6, ex.G6, lambda x, t: np.sin(x[:2]), ex.B6, ex.L6),
+        (sector_plant, (ex.A6, ex.G6, lambda x, t: np.sin(x[:2]), ex.B6, ex.L6),
          r"^nonlinearity\(x, t\) must return 3 values \(the columns of G\), got shape \(2,\)"),
-        (cb.sector_plant, (ex.A6, ex.G6, lambda x, t: np.full(3, np.nan), ex.B6, ex.L6),
+        (sector_plant, (ex.A6, ex.G6, lambda x, t: np.full(3, np.nan), ex.B6, ex.L6),
          r"^nonlinearity\(x, t\) must be finite, got \[nan, nan, nan\] at x = 0, t = 0"),
         (cb.state_feedback, ([[0, 1]], B5, L5, 1.0), r"^A must be square"),
         (cb.state_feedback, (A5, [[0], [1], [1]], L5, 1.0), r"^B must have shape 2x\?, got shape 3x1"),
@@ -359,7 +364,7 @@ def test_state_feedback_singular_LB_points_to_theorem_4(A, B, L):
     [
         (lambda: cb.linear_plant([[0, np.nan], [1, 2]], B5, L5), r"^A must be finite"),
         (lambda: cb.linear_plant(A5, B5, L5, [[np.inf], [1]]), r"^D must be finite"),
-        (lambda: cb.sector_plant(ex.A6, ex.G6 * np.nan, SIN, ex.B6, ex.L6), r"^G must be finite"),
+        (lambda: cb.sector_plant(ex.A6, ex.B6, ex.L6, G=ex.G6 * np.nan, nonlinearity=SIN), r"^G must be finite"),
         (lambda: cb.state_feedback(A5, B5, L5, np.nan), r"^K must be finite, got K=nan"),
         (lambda: cb.state_feedback(A5, [[0], [np.inf]], L5, 1.0), r"^B must be finite"),
         (lambda: cb.state_feedback(ex.AM, ex.BM, ex.LM, [[1, 0], [0, np.inf]]), r"^K must be finite"),
@@ -376,7 +381,7 @@ def test_factories_reject_non_finite(call, match):
     "call, match",
     [
         (lambda: cb.state_feedback(A5, B5, L5, "1"), r"^K must be a real number, got '1'"),
-        (lambda: cb.sector_plant(ex.A6, ex.G6, 3.0, ex.B6, ex.L6), r"^nonlinearity must be a callable"),
+        (lambda: cb.sector_plant(ex.A6, ex.B6, ex.L6, G=ex.G6, nonlinearity=3.0), r"^nonlinearity must be a callable"),
         (lambda: cb.transform_system(ex.corridor5()), r"^phi must be a ctrlbounds Transform, got Corridor"),
     ],
 )
@@ -389,7 +394,7 @@ def test_factories_reject_types(call, match):
     "name, call",
     [
         ("linear_plant", lambda: cb.linear_plant(A5, B5, L5, D5, sample_time=0.1)),
-        ("sector_plant", lambda: cb.sector_plant(ex.A6, ex.G6, SIN, ex.B6, ex.L6, sample_time=0.1)),
+        ("sector_plant", lambda: cb.sector_plant(ex.A6, ex.B6, ex.L6, G=ex.G6, nonlinearity=SIN, sample_time=0.1)),
         ("state_feedback", lambda: cb.state_feedback(A5, B5, L5, 1.0, sample_time=0.1)),
         ("output_feedback", lambda: cb.output_feedback(ex.K1_6, ex.K2_6, sample_time=0.1)),
         ("relative_degree_feedback",
@@ -400,7 +405,7 @@ def test_factories_reject_types(call, match):
     ],
 )
 def test_factories_reject_unknown_keywords(name, call):
-    with pytest.raises(TypeError, match=rf"^{name}\(\) got unexpected keyword argument\(s\): sample_time$"):
+    with pytest.raises(TypeError, match=rf"^{name}\(\) got an unexpected keyword argument 'sample_time'$"):
         call()
 
 
@@ -428,7 +433,7 @@ def test_closed_loop_signals_and_spec():
          r"^the controller reads 2 states but the plant has 3"),
         (cb.linear_plant(A5, B5, L5), ex.loop("example5").phi, cb.output_feedback([[0.0, 0.0]], [[1.0, 1.0]]),
          r"^the controller takes 2 eps channels but the corridor has 1"),
-        (cb.sector_plant(ex.A6, ex.G6, SIN, ex.B6, ex.L6), ex.loop("example6").phi,
+        (cb.sector_plant(ex.A6, ex.B6, ex.L6, G=ex.G6, nonlinearity=SIN), ex.loop("example6").phi,
          cb.state_feedback(ex.A6, ex.B6, ex.L6, 1.0),
          r"^the controller 'ctrl' reads \['x\[0\]', 'x\[1\]', 'x\[2\]'\], which neither the plant "
          r"nor the transform provides \(.*use cb.output_feedback\)"),
@@ -460,7 +465,7 @@ def test_closed_loop_rejects_a_corridor_for_phi():
 
 def test_blocks_have_no_shared_parameters():
     blocks = [
-        cb.linear_plant(A5, B5, L5, D5), cb.sector_plant(ex.A6, ex.G6, SIN, ex.B6, ex.L6),
+        cb.linear_plant(A5, B5, L5, D5), cb.sector_plant(ex.A6, ex.B6, ex.L6, G=ex.G6, nonlinearity=SIN),
         cb.transform_system(ex.loop("example5").phi), cb.state_feedback(A5, B5, L5, 1.0),
         cb.output_feedback(ex.K1_6, ex.K2_6), cb.relative_degree_feedback(ct.tf([1], [1, 1]), 1, 0.1, 0.1),
     ]
@@ -498,6 +503,6 @@ def test_two_closed_loops_in_one_interconnect_match_their_own_responses():
                                    solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=dict(rtol=1e-10, atol=1e-12))
     for row, l in zip(ref.outputs, loops):
-        own = cb.simulate(l.clsys, T, l.x0, rtol=1e-10, atol=1e-12)
+        own = cb.simulate(l.clsys, T, x0=l.x0, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(row, own.signal("y")[0], rtol=0, atol=1e-6)
     assert np.max(np.abs(ref.outputs[0] - ref.outputs[1])) > 0.05  # the gains matter

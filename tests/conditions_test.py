@@ -66,7 +66,7 @@ def test_paper_transforms_pass(name):
 
 NARROW = {  # narrow compared with their distance from 0: far out, y rounds onto a bound
     "frequency 49.99 < f < 50.01": lambda: cb.Corridor(49.99, 50.01),
-    "moving narrow band": lambda: cb.Corridor(cb.sinusoid(0.01, 1.0, 49.99), cb.sinusoid(0.01, 1.0, 50.01)),
+    "moving narrow corridor": lambda: cb.Corridor(cb.sinusoid(0.01, 1.0, 49.99), cb.sinusoid(0.01, 1.0, 50.01)),
     "1000 < y < 1000.001": lambda: cb.Corridor(1e3, 1e3 + 1e-3),
 }
 
@@ -81,12 +81,12 @@ def test_paper_transforms_pass_on_narrow_corridors_far_from_zero(name, sigmoid):
 
 
 def test_broken_transform_on_a_narrow_corridor_is_still_caught():
-    band = NARROW["moving narrow band"]()
-    report = cb.check_conditions(Wiggly(band), T)
+    corridor = NARROW["moving narrow corridor"]()
+    report = cb.check_conditions(Wiggly(corridor), T)
     assert not report.conditions["b"] and not report.conditions["positive"]
-    report = cb.check_conditions(Wiggly(band, deps_factor=1.01), T)
+    report = cb.check_conditions(Wiggly(corridor, deps_factor=1.01), T)
     assert not report.conditions["c"]
-    phi = cb.eps_transform(band, "logistic")
+    phi = cb.eps_transform(corridor, "logistic")
     phi.sigmoid = WigglySigmoid()
     assert not cb.check_conditions(phi, T).conditions["b"]
 
@@ -117,8 +117,8 @@ class Wiggly(cb.Transform):
     Its inverse is the logistic one, which is not the inverse of this Phi.
     """
 
-    def __init__(self, band, deps_factor=1.0):
-        self.band = band
+    def __init__(self, corridor, deps_factor=1.0):
+        self.corridor = corridor
         self.deps_factor = deps_factor
 
     def _u(self, eps, t):
@@ -127,19 +127,19 @@ class Wiggly(cb.Transform):
 
     def phi(self, eps, t):
         _, u = self._u(eps, t)
-        return self.band.lower(t) + self.band.width(t) * expit(u)
+        return self.corridor.lower(t) + self.corridor.width(t) * expit(u)
 
     def inverse(self, y, t):
         y = self._as_channels("y", y, t)
-        return logit((y - self.band.lower(t)) / self.band.width(t))
+        return logit((y - self.corridor.lower(t)) / self.corridor.width(t))
 
     def deps(self, eps, t):
         eps, u = self._u(eps, t)
-        return self.deps_factor * self.band.width(t) * expit(u) * expit(-u) * (1 - 2 * np.cos(eps))
+        return self.deps_factor * self.corridor.width(t) * expit(u) * expit(-u) * (1 - 2 * np.cos(eps))
 
     def dt(self, eps, t):
         _, u = self._u(eps, t)
-        return self.band.dlower(t) * expit(-u) + self.band.dupper(t) * expit(u)
+        return self.corridor.dlower(t) * expit(-u) + self.corridor.dupper(t) * expit(u)
 
 
 def moving_band():
@@ -182,10 +182,10 @@ class WigglySigmoid(cb.Sigmoid):
 
 
 def test_sigmoid_that_bypasses_the_construction_check_is_caught():
-    band = moving_band()
+    corridor = moving_band()
     with pytest.raises(ValueError, match=r"is not increasing"):
-        cb.eps_transform(band, WigglySigmoid())
-    phi = cb.eps_transform(band, "logistic")
+        cb.eps_transform(corridor, WigglySigmoid())
+    phi = cb.eps_transform(corridor, "logistic")
     phi.sigmoid = WigglySigmoid()  # bypass the check
     report = cb.check_conditions(phi, T)
     assert not report.conditions["b"] and not report.conditions["positive"]
@@ -213,7 +213,7 @@ def test_infinite_deps_is_caught_by_c():
 def test_phi_outside_the_corridor_is_caught_by_a():
     class Overshoot(Wiggly):
         def phi(self, eps, t):
-            return super().phi(eps, t) + 0.1 * self.band.width(t)
+            return super().phi(eps, t) + 0.1 * self.corridor.width(t)
 
     report = cb.check_conditions(Overshoot(moving_band()), T)
     assert not report.conditions["a"]
@@ -223,10 +223,10 @@ def test_phi_outside_the_corridor_is_caught_by_a():
 
 def test_pinching_corridor_is_caught():
     # upper = (t - 3)^2 touches lower = 0 at t = 3: not on the construction grid [0, 2] ...
-    band = cb.Corridor(0.0, lambda t: (t - 3.0) ** 2, dupper=lambda t: 2 * (t - 3.0),
+    corridor = cb.Corridor(0.0, lambda t: (t - 3.0) ** 2, dupper=lambda t: 2 * (t - 3.0),
                        check_times=np.linspace(0.0, 2.0, 21))
     for sigmoid in ("rational", "logistic", "exponential"):
-        phi = cb.eps_transform(band, sigmoid)
+        phi = cb.eps_transform(corridor, sigmoid)
         assert cb.check_conditions(phi, np.linspace(0.0, 2.0, 21)).ok
         # ... but on the checked grid
         report = cb.check_conditions(phi, np.linspace(0.0, 5.0, 51))
@@ -241,16 +241,16 @@ def test_pinching_corridor_is_caught():
 
 
 def test_crossing_corridor_is_caught():
-    band = cb.Corridor([0.0, 0.0], [1.0, lambda t: 2.0 - t], check_times=[0.0, 1.0])
-    report = cb.check_conditions(cb.eps_transform(band, "logistic"), np.linspace(0.0, 4.0, 9))
+    corridor = cb.Corridor([0.0, 0.0], [1.0, lambda t: 2.0 - t], check_times=[0.0, 1.0])
+    report = cb.check_conditions(cb.eps_transform(corridor, "logistic"), np.linspace(0.0, 4.0, 9))
     assert not report.conditions["a"] and not report.conditions["positive"]
     assert report.failures[0].startswith("(a) Phi is not strictly inside the corridor in channel 1 at t=2,")
 
 
 def test_unbounded_time_derivative_is_caught():
     # upper = 2 + sqrt(t), with its derivative 1 / (2 sqrt t): infinite at t = 0
-    band = cb.Corridor(0.0, lambda t: 2 + np.sqrt(np.abs(t)), dupper=lambda t: 1 / (2 * np.sqrt(np.abs(t))))
-    phi = cb.eps_transform(band, "logistic")
+    corridor = cb.Corridor(0.0, lambda t: 2 + np.sqrt(np.abs(t)), dupper=lambda t: 1 / (2 * np.sqrt(np.abs(t))))
+    phi = cb.eps_transform(corridor, "logistic")
     with np.errstate(divide="ignore"):  # the user's derivative divides by zero at t = 0
         report = cb.check_conditions(phi, np.linspace(0.0, 5.0, 11))
     assert not report.ok
@@ -271,8 +271,8 @@ def test_large_time_derivative_and_dt_bound():
 
 
 def test_wrong_bound_derivative_is_caught_by_d():
-    band = cb.Corridor(0.0, lambda t: 2 + np.sin(t), dupper=lambda t: np.cos(2 * t))  # should be cos t
-    report = cb.check_conditions(cb.eps_transform(band, "exponential"), T)
+    corridor = cb.Corridor(0.0, lambda t: 2 + np.sin(t), dupper=lambda t: np.cos(2 * t))  # should be cos t
+    report = cb.check_conditions(cb.eps_transform(corridor, "exponential"), T)
     assert report.conditions == {"a": True, "b": True, "c": True, "positive": True, "d": False}
     assert report.failures[0].startswith("(d) dPhi/dt does not match Phi in channel 0")
 
@@ -281,7 +281,7 @@ def test_zero_deps_is_caught():
     class Frozen(Wiggly):  # Phi constant in eps: not invertible, dPhi/deps = 0
         def phi(self, eps, t):
             eps = self._as_channels("eps", eps, t)
-            return np.broadcast_to(self.band.lower(t) + 0.5 * self.band.width(t), eps.shape)
+            return np.broadcast_to(self.corridor.lower(t) + 0.5 * self.corridor.width(t), eps.shape)
 
         def deps(self, eps, t):
             return np.zeros(self._as_channels("eps", eps, t).shape)
@@ -326,8 +326,8 @@ def test_bad_options(kwargs, message):
 
 
 def test_unknown_keyword_arguments():
-    with pytest.raises(TypeError, match=r"^check_conditions\(\) got unexpected keyword "
-                                        r"argument\(s\): atol, grid$"):
+    with pytest.raises(TypeError, match=r"^check_conditions\(\) got an unexpected keyword "
+                                        r"argument '(atol|grid)'$"):
         cb.check_conditions(good_phi(), T, grid=[0.0, 1.0], atol=1e-3)
 
 

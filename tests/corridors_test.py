@@ -97,51 +97,51 @@ def test_funnel_starts_at_g0_and_tends_to_g_inf():
 def test_corridor_5_11_matches_paper():
     g0, g1, g2, g3, g5, k = 2.01, 0.1, 2.0, -0.2, 0.8, 0.5
     g4 = g0 - 0.1
-    band = cb.corridor_5_11(g0)
-    assert band.v == 2
+    corridor = cb.corridor_5_11(g0)
+    assert corridor.v == 2
     upper = np.array([(g0 - g1) * np.exp(-k * T) + g1, (g0 - g2) * np.cos(k * T) + g4])
     lower = np.array([(g0 - g2) * np.exp(-k * T) + g3, np.cos(k * T) + g5])
     dupper = np.array([-k * (g0 - g1) * np.exp(-k * T), -k * (g0 - g2) * np.sin(k * T)])
     dlower = np.array([-k * (g0 - g2) * np.exp(-k * T), -k * np.sin(k * T)])
-    np.testing.assert_allclose(band.upper(T), upper, rtol=1e-14)
-    np.testing.assert_allclose(band.lower(T), lower, rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(band.dupper(T), dupper, rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(band.dlower(T), dlower, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(corridor.upper(T), upper, rtol=1e-14)
+    np.testing.assert_allclose(corridor.lower(T), lower, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(corridor.dupper(T), dupper, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(corridor.dlower(T), dlower, rtol=1e-13, atol=1e-15)
 
 
 def test_initial_margin_is_5_12():
     g0, g6, k0 = 2.01, 0.5, 2.0
     base = cb.corridor_5_11(g0)
-    band = cb.initial_margin(base, g6, k0)
+    corridor = cb.initial_margin(base, g6, k0)
     extra = g6 * np.exp(-k0 * T)
-    np.testing.assert_allclose(band.upper(T), base.upper(T) + extra, rtol=1e-14)
-    np.testing.assert_allclose(band.lower(T), base.lower(T) - extra, rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(band.dupper(T), base.dupper(T) - k0 * extra, rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(band.dlower(T), base.dlower(T) + k0 * extra, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(corridor.upper(T), base.upper(T) + extra, rtol=1e-14)
+    np.testing.assert_allclose(corridor.lower(T), base.lower(T) - extra, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(corridor.dupper(T), base.dupper(T) - k0 * extra, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(corridor.dlower(T), base.dlower(T) + k0 * extra, rtol=1e-13, atol=1e-15)
 
 
 @pytest.mark.parametrize("r_low, r_up", [(0.8, 1.0), (0.0, 2.0), (-0.5, 0.25)])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_scaled_corridor_turns_around_for_negative_g(r_low, r_up, sign):
     g = sign * cb.funnel(G0, GINF, K)
-    band = cb.scaled_corridor(g, r_low, r_up)
+    corridor = cb.scaled_corridor(g, r_low, r_up)
     gt = sign * ((G0 - GINF) * np.exp(-K * T) + GINF)
     dg = sign * (-K * (G0 - GINF) * np.exp(-K * T))
     lo, up = (r_low, r_up) if sign > 0 else (r_up, r_low)
-    np.testing.assert_allclose(band.lower(T)[0], lo * gt, rtol=1e-14)
-    np.testing.assert_allclose(band.upper(T)[0], up * gt, rtol=1e-14)
-    np.testing.assert_allclose(band.dlower(T)[0], lo * dg, rtol=1e-13)
-    np.testing.assert_allclose(band.dupper(T)[0], up * dg, rtol=1e-13)
-    assert np.all(band.width(T) > 0)
+    np.testing.assert_allclose(corridor.lower(T)[0], lo * gt, rtol=1e-14)
+    np.testing.assert_allclose(corridor.upper(T)[0], up * gt, rtol=1e-14)
+    np.testing.assert_allclose(corridor.dlower(T)[0], lo * dg, rtol=1e-13)
+    np.testing.assert_allclose(corridor.dupper(T)[0], up * dg, rtol=1e-13)
+    assert np.all(corridor.width(T) > 0)
 
 
 def test_scaled_corridor_of_a_constant_and_of_a_callable():
-    band = cb.scaled_corridor(-2.0, 0.5, 1.5)  # 1.5 g < y < 0.5 g
-    np.testing.assert_allclose(band.lower(0.0), [-3.0])
-    np.testing.assert_allclose(band.upper(0.0), [-1.0])
-    band = cb.scaled_corridor(lambda t: 2 + np.sin(t), 0.5, 1.5)
-    np.testing.assert_allclose(band.upper(T)[0], 1.5 * (2 + np.sin(T)), rtol=1e-14)
-    np.testing.assert_allclose(band.dupper(T)[0], 1.5 * np.cos(T), rtol=1e-8, atol=1e-8)
+    corridor = cb.scaled_corridor(-2.0, 0.5, 1.5)  # 1.5 g < y < 0.5 g
+    np.testing.assert_allclose(corridor.lower(0.0), [-3.0])
+    np.testing.assert_allclose(corridor.upper(0.0), [-1.0])
+    corridor = cb.scaled_corridor(lambda t: 2 + np.sin(t), 0.5, 1.5)
+    np.testing.assert_allclose(corridor.upper(T)[0], 1.5 * (2 + np.sin(T)), rtol=1e-14)
+    np.testing.assert_allclose(corridor.dupper(T)[0], 1.5 * np.cos(T), rtol=1e-8, atol=1e-8)
 
 
 # -- Corridor evaluation and questions -------------------------------------------------------
@@ -157,12 +157,12 @@ def make_band(v):
 @pytest.mark.parametrize("m", [None, 0, 1, 5])
 @pytest.mark.parametrize("method", ["lower", "upper", "dlower", "dupper", "width"])
 def test_evaluation_shapes(v, m, method):
-    band = make_band(v)
+    corridor = make_band(v)
     t = 0.7 if m is None else np.linspace(0.0, 3.0, m)
-    out = getattr(band, method)(t)
+    out = getattr(corridor, method)(t)
     assert out.shape == ((v,) if m is None else (v, m))
     if m:  # an array of times gives the same values as one time at a time
-        loop = np.stack([getattr(band, method)(ti) for ti in t], axis=-1)
+        loop = np.stack([getattr(corridor, method)(ti) for ti in t], axis=-1)
         np.testing.assert_allclose(out, loop, rtol=1e-15)
 
 
@@ -183,85 +183,85 @@ EVALUATE_BANDS = {
 @pytest.mark.parametrize("t", [0.7, np.float64(0.7), 1, np.array(0.7), T],
                          ids=["float", "float64", "int", "0-d", "array"])
 def test_evaluate_returns_the_four_bounds(name, t):
-    band = EVALUATE_BANDS[name]()
-    want = (band.lower(t), band.upper(t), band.dlower(t), band.dupper(t))
-    got = band.evaluate(t)
+    corridor = EVALUATE_BANDS[name]()
+    want = (corridor.lower(t), corridor.upper(t), corridor.dlower(t), corridor.dupper(t))
+    got = corridor.evaluate(t)
     for g, w in zip(got, want):
-        assert g.shape == w.shape == (band.v,) + np.shape(t)
+        assert g.shape == w.shape == (corridor.v,) + np.shape(t)
         np.testing.assert_allclose(g, w, rtol=1e-15, atol=1e-15)
     # a float time (the simulator's fast path) gives the values of the array path
     t_array = np.atleast_1d(np.asarray(t, dtype=float))
-    for g, w in zip(got, band.evaluate(t_array)):
-        np.testing.assert_allclose(np.reshape(g, (band.v, -1)), w, rtol=1e-14, atol=1e-15)
+    for g, w in zip(got, corridor.evaluate(t_array)):
+        np.testing.assert_allclose(np.reshape(g, (corridor.v, -1)), w, rtol=1e-14, atol=1e-15)
 
 
 def test_bounds_derivatives_against_finite_differences():
-    band = make_band(3)
-    np.testing.assert_allclose(band.dlower(T), central_difference(band.lower, T), rtol=1e-6, atol=1e-7)
-    np.testing.assert_allclose(band.dupper(T), central_difference(band.upper, T), rtol=1e-6, atol=1e-7)
+    corridor = make_band(3)
+    np.testing.assert_allclose(corridor.dlower(T), central_difference(corridor.lower, T), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(corridor.dupper(T), central_difference(corridor.upper, T), rtol=1e-6, atol=1e-7)
 
 
 def test_scalar_bound_is_broadcast_to_the_channels_of_the_other():
-    band = cb.Corridor(0.0, [1.0, 2.0, 3.0])
-    assert band.v == 3
-    np.testing.assert_array_equal(band.lower(T), np.zeros((3, T.size)))
-    np.testing.assert_array_equal(band.upper(1.0), [1.0, 2.0, 3.0])
-    np.testing.assert_array_equal(band.dupper(T), np.zeros((3, T.size)))
+    corridor = cb.Corridor(0.0, [1.0, 2.0, 3.0])
+    assert corridor.v == 3
+    np.testing.assert_array_equal(corridor.lower(T), np.zeros((3, T.size)))
+    np.testing.assert_array_equal(corridor.upper(1.0), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(corridor.dupper(T), np.zeros((3, T.size)))
 
 
 def test_user_callable_gets_a_finite_difference_derivative():
-    band = cb.Corridor(lambda t: -1 - np.exp(-t), lambda t: 2 + np.sin(3 * t))
+    corridor = cb.Corridor(lambda t: -1 - np.exp(-t), lambda t: 2 + np.sin(3 * t))
     # the step grows with |t|: the error is h^2 |g'''| / 6, 1e-10 near t = 0, 1e-8 at t = 20
     t = np.linspace(0.0, 1.0, 101)
-    np.testing.assert_allclose(band.dlower(t)[0], np.exp(-t), rtol=1e-9, atol=1e-10)
-    np.testing.assert_allclose(band.dupper(t)[0], 3 * np.cos(3 * t), rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(band.dupper(T)[0], 3 * np.cos(3 * T), rtol=1e-7, atol=1e-7)
+    np.testing.assert_allclose(corridor.dlower(t)[0], np.exp(-t), rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(corridor.dupper(t)[0], 3 * np.cos(3 * t), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(corridor.dupper(T)[0], 3 * np.cos(3 * T), rtol=1e-7, atol=1e-7)
 
 
 def test_user_derivatives_are_used():
-    band = cb.Corridor(lambda t: -1 - t, lambda t: 2 + t, dlower=lambda t: -1 + 0 * t, dupper=lambda t: 7.0)
-    np.testing.assert_array_equal(band.dlower(T), -np.ones((1, T.size)))
-    np.testing.assert_array_equal(band.dupper(T), 7 * np.ones((1, T.size)))  # as given, not checked
+    corridor = cb.Corridor(lambda t: -1 - t, lambda t: 2 + t, dlower=lambda t: -1 + 0 * t, dupper=lambda t: 7.0)
+    np.testing.assert_array_equal(corridor.dlower(T), -np.ones((1, T.size)))
+    np.testing.assert_array_equal(corridor.dupper(T), 7 * np.ones((1, T.size)))  # as given, not checked
 
 
 def test_non_vectorized_and_vector_valued_callables():
-    band = cb.Corridor(
+    corridor = cb.Corridor(
         lambda t: [math.sin(t) - 2, -3.0],  # plain floats, one time at a time
         lambda t: [math.cos(t) + 2, 1.0],
         dlower=lambda t: [math.cos(t), 0.0],
     )
-    assert band.v == 2
-    np.testing.assert_allclose(band.lower(T), [np.sin(T) - 2, -3 * np.ones_like(T)], rtol=1e-15)
-    np.testing.assert_allclose(band.dlower(T), [np.cos(T), np.zeros_like(T)], rtol=1e-15)
-    np.testing.assert_allclose(band.dupper(T), [-np.sin(T), np.zeros_like(T)], atol=1e-8)
+    assert corridor.v == 2
+    np.testing.assert_allclose(corridor.lower(T), [np.sin(T) - 2, -3 * np.ones_like(T)], rtol=1e-15)
+    np.testing.assert_allclose(corridor.dlower(T), [np.cos(T), np.zeros_like(T)], rtol=1e-15)
+    np.testing.assert_allclose(corridor.dupper(T), [-np.sin(T), np.zeros_like(T)], atol=1e-8)
 
 
 def test_per_channel_callables_with_derivatives():
-    band = cb.Corridor([lambda t: -1 + 0 * t, cb.funnel(-3, -1, 1.0)], [lambda t: 1 + t, 5.0],
+    corridor = cb.Corridor([lambda t: -1 + 0 * t, cb.funnel(-3, -1, 1.0)], [lambda t: 1 + t, 5.0],
                        dupper=[lambda t: 1 + 0 * t, None])
-    assert band.v == 2
-    np.testing.assert_allclose(band.dupper(T), [np.ones_like(T), np.zeros_like(T)])
+    assert corridor.v == 2
+    np.testing.assert_allclose(corridor.dupper(T), [np.ones_like(T), np.zeros_like(T)])
 
 
 def test_contains_and_margin():
-    band = cb.Corridor([-1.0, 0.0], [1.0, lambda t: 1.0 + t])
-    assert band.contains([0.0, 0.5], 0.0) is True
-    assert band.contains([0.0, 1.5], 0.0) is False
-    assert band.contains([1.0, 0.5], 0.0) is False  # on a bound is outside: (2_20) is strict
-    np.testing.assert_allclose(band.margin([0.5, 0.25], 0.0), [0.5, 0.25])
-    np.testing.assert_allclose(band.margin([2.0, -1.0], 0.0), [-1.0, -1.0])
+    corridor = cb.Corridor([-1.0, 0.0], [1.0, lambda t: 1.0 + t])
+    assert corridor.contains([0.0, 0.5], 0.0) is True
+    assert corridor.contains([0.0, 1.5], 0.0) is False
+    assert corridor.contains([1.0, 0.5], 0.0) is False  # on a bound is outside: (2_20) is strict
+    np.testing.assert_allclose(corridor.margin([0.5, 0.25], 0.0), [0.5, 0.25])
+    np.testing.assert_allclose(corridor.margin([2.0, -1.0], 0.0), [-1.0, -1.0])
     t = np.array([0.0, 1.0, 2.0])
     y = np.array([[0.0, 0.0, 0.0], [0.5, 1.5, 3.5]])
-    np.testing.assert_array_equal(band.contains(y, t), [True, True, False])
-    np.testing.assert_allclose(band.margin(y, t), [[1.0, 1.0, 1.0], [0.5, 0.5, -0.5]])
-    margin = band.margin([np.nan, 0.5], 0.0)
+    np.testing.assert_array_equal(corridor.contains(y, t), [True, True, False])
+    np.testing.assert_allclose(corridor.margin(y, t), [[1.0, 1.0, 1.0], [0.5, 0.5, -0.5]])
+    margin = corridor.margin([np.nan, 0.5], 0.0)
     assert np.isnan(margin[0]) and margin[1] == 0.5
 
 
 def test_one_channel_accepts_scalar_and_flat_outputs():
-    band = cb.Corridor(0.0, 1.0)
-    assert band.contains(0.5, 0.0)
-    np.testing.assert_array_equal(band.contains([0.5, 2.0], [0.0, 1.0]), [True, False])
+    corridor = cb.Corridor(0.0, 1.0)
+    assert corridor.contains(0.5, 0.0)
+    np.testing.assert_array_equal(corridor.contains([0.5, 2.0], [0.0, 1.0]), [True, False])
 
 
 def test_check_times_bound_the_construction_check():
@@ -320,16 +320,16 @@ def test_wrongly_shaped_bounds():
     with pytest.raises(ValueError, match=r"^a constant upper must be a scalar or a vector, "
                                          r"got shape \(2, 2\)"):
         cb.Corridor(0.0, np.ones((2, 2)))
-    band = cb.Corridor(lambda t: 0 * t, 1.0, dlower=lambda t: np.ones(3))
+    corridor = cb.Corridor(lambda t: 0 * t, 1.0, dlower=lambda t: np.ones(3))
     with pytest.raises(ValueError, match=r"^dlower\(t\) must return a number or a vector of 1 entries, "
                                          r"got an array of shape \(3,\) at t=0\.0"):
-        band.dlower(T)
+        corridor.dlower(T)
 
 
 def test_failing_user_bound_is_reported():
-    band = cb.Corridor(lambda t: -1.0, 1.0, dlower=lambda t: 1 / 0)
+    corridor = cb.Corridor(lambda t: -1.0, 1.0, dlower=lambda t: 1 / 0)
     with pytest.raises(ValueError, match=r"^dlower\(t\) raised ZeroDivisionError"):
-        band.dlower(0.0)
+        corridor.dlower(0.0)
 
 
 def test_mismatched_channel_counts():
@@ -339,11 +339,11 @@ def test_mismatched_channel_counts():
         cb.Corridor(lambda t: np.zeros(3), lambda t: np.ones(2))
     with pytest.raises(ValueError, match=r"^cannot combine bounds with \[2, 3\] channels"):
         cb.Corridor(0.0, [1.0, 2.0]).bounds[1] + cb.Corridor(0.0, [1.0, 2.0, 3.0]).bounds[1]
-    band = make_band(2)
+    corridor = make_band(2)
     with pytest.raises(ValueError, match=r"^y must have shape \(2,\) for a corridor of 2 channel"):
-        band.margin([0.0, 0.0, 0.0], 0.0)
+        corridor.margin([0.0, 0.0, 0.0], 0.0)
     with pytest.raises(ValueError, match=r"^y must have shape \(2, 3\)"):
-        band.contains(np.zeros((3, 3)), np.zeros(3))
+        corridor.contains(np.zeros((3, 3)), np.zeros(3))
 
 
 @pytest.mark.parametrize("build, name", [
@@ -357,11 +357,11 @@ def test_mismatched_channel_counts():
     (lambda: cb.scaled_corridor(1.0, np.nan, 1.0), "r_low"),
     (lambda: cb.scaled_corridor(1.0, 0.0, np.inf), "r_up"),
     (lambda: cb.initial_margin(cb.Corridor(0, 1), np.nan, 1.0), "g6"),
-    (lambda: cb.initial_margin(cb.Corridor(0, 1), 1.0, np.inf), "k0"),
+    (lambda: cb.initial_margin(cb.Corridor(0, 1), 1.0, np.inf), "rate"),
     (lambda: cb.corridor_5_11(np.nan), "g0"),
     (lambda: cb.corridor_5_11(2.01, g5=np.nan), "g5"),
     (lambda: cb.corridor_5_11(2.01, g4=np.inf), "g4"),
-    (lambda: cb.corridor_5_11(2.01, k=np.nan), "k"),
+    (lambda: cb.corridor_5_11(2.01, rate=np.nan), "rate"),
 ])
 def test_nan_and_inf_parameters(build, name):
     with pytest.raises(ValueError, match=rf"^{name} must be finite, got {name}=(nan|inf|-inf)$"):
@@ -379,8 +379,8 @@ def test_nan_and_inf_constant_bounds(bad):
     (lambda: cb.exp_decay(1.0, -0.5), "rate"),
     (lambda: cb.sinusoid(1.0, -2.0), "frequency"),
     (lambda: cb.initial_margin(cb.Corridor(0, 1), -1.0, 1.0), "g6"),
-    (lambda: cb.initial_margin(cb.Corridor(0, 1), 1.0, -1.0), "k0"),
-    (lambda: cb.corridor_5_11(2.01, k=-0.5), "k"),
+    (lambda: cb.initial_margin(cb.Corridor(0, 1), 1.0, -1.0), "rate"),
+    (lambda: cb.corridor_5_11(2.01, rate=-0.5), "rate"),
 ])
 def test_negative_rates(build, name):
     with pytest.raises(ValueError, match=rf"^{name} must be >= 0, got {name}=-"):
@@ -424,13 +424,13 @@ def test_bad_piecewise_layout():
 def test_piecewise_selects_pieces_and_matches_example_7():
     upper = cb.piecewise([cb.sinusoid(2.0, 1.0, 0.2, cos=True), 2.2], [2 * np.pi])
     lower = cb.piecewise([cb.sinusoid(2.0, 1.0, -0.2, cos=True), 1.8], [2 * np.pi])
-    band = cb.Corridor(lower, upper)
+    corridor = cb.Corridor(lower, upper)
     t = np.array([0.0, np.pi, 2 * np.pi, 7.0, 50.0])
-    np.testing.assert_allclose(band.upper(t)[0], [2.2, -1.8, 2.2, 2.2, 2.2], rtol=1e-14)
-    np.testing.assert_allclose(band.lower(t)[0], [1.8, -2.2, 1.8, 1.8, 1.8], rtol=1e-14)
-    np.testing.assert_allclose(band.width(T), 0.4 * np.ones((1, T.size)), rtol=1e-13)
-    fd = central_difference(band.upper, T)
-    np.testing.assert_allclose(band.dupper(T), fd, atol=1e-6)
+    np.testing.assert_allclose(corridor.upper(t)[0], [2.2, -1.8, 2.2, 2.2, 2.2], rtol=1e-14)
+    np.testing.assert_allclose(corridor.lower(t)[0], [1.8, -2.2, 1.8, 1.8, 1.8], rtol=1e-14)
+    np.testing.assert_allclose(corridor.width(T), 0.4 * np.ones((1, T.size)), rtol=1e-13)
+    fd = central_difference(corridor.upper, T)
+    np.testing.assert_allclose(corridor.dupper(T), fd, atol=1e-6)
 
 
 def test_scaled_corridor_bad_input():
@@ -513,10 +513,10 @@ def test_piecewise_reports_its_pieces_breakpoints_only_where_they_hold():
 def test_corridor_breakpoints_are_the_union_over_bounds_and_channels():
     lower = [ramp_to(-1.0, 2.0), cb.FunctionBound(lambda t: -np.abs(t - 4.0) - 1, kinks=[4.0])]
     upper = [cb.funnel(2.0, 1.0, 0.5), ramp_to(3.0, 2.0, offset=1.0) + 1.0]
-    band = cb.Corridor(lower, upper)
-    np.testing.assert_array_equal(band.breakpoints(0.0, 10.0), [2.0, 4.0])
-    np.testing.assert_array_equal(band.breakpoints(2.0, 4.0), [])
-    assert not band.breakpoints(0.0, 10.0).flags.writeable
+    corridor = cb.Corridor(lower, upper)
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 10.0), [2.0, 4.0])
+    np.testing.assert_array_equal(corridor.breakpoints(2.0, 4.0), [])
+    assert not corridor.breakpoints(0.0, 10.0).flags.writeable
     np.testing.assert_array_equal(make_band(2).breakpoints(0.0, 10.0), [])
 
 
@@ -592,8 +592,8 @@ def test_function_bound_difference_is_one_sided_near_a_kink(offset):
 def test_user_function_bound_is_exported():
     assert cb.FunctionBound is cb.corridors.bounds.FunctionBound
     assert {"FunctionBound", "reference_corridor"} <= set(cb.__all__)
-    band = cb.Corridor(cb.FunctionBound(lambda t: -1 - np.abs(t - 1), kinks=[1.0]), 1.0)
-    np.testing.assert_array_equal(band.breakpoints(0.0, 2.0), [1.0])
+    corridor = cb.Corridor(cb.FunctionBound(lambda t: -1 - np.abs(t - 1), kinks=[1.0]), 1.0)
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 2.0), [1.0])
 
 
 # -- check_times and resolvable widths (issue 11) ---------------------------------------------
@@ -640,24 +640,24 @@ def test_unresolvable_corridor_is_refused_at_construction(position):
 
 
 def test_check_names_channel_time_and_values_of_an_unresolvable_width():
-    band = cb.Corridor([0.0, 1e6], [1.0, lambda t: 1e6 + 1e-3 * np.exp(-t)], check_times=[0.0, 1.0])
-    band.check(np.linspace(0.0, 10.0, 11))
+    corridor = cb.Corridor([0.0, 1e6], [1.0, lambda t: 1e6 + 1e-3 * np.exp(-t)], check_times=[0.0, 1.0])
+    corridor.check(np.linspace(0.0, 10.0, 11))
     with pytest.raises(ValueError, match=r"^corridor is too narrow for double precision in channel 1 at "
                                          r"t=14\.0: width 8\.15e-10 at position 1e\+06 \(lower=1000000\.0, "
                                          r"upper=1000000\.0000000\d*\); the smallest width resolvable there "
                                          r"is 1\.86e-09"):
-        band.check(np.arange(0.0, 40.0))
+        corridor.check(np.arange(0.0, 40.0))
 
 
 def test_check_is_vectorized_over_any_grid_and_names_the_empty_channel():
-    band = cb.Corridor([0.0, lambda t: t - 3], [1.0, 2.0], check_times=[0.0])
-    band.check(np.linspace(0.0, 4.0, 9).reshape(3, 3))
-    band.check([])
+    corridor = cb.Corridor([0.0, lambda t: t - 3], [1.0, 2.0], check_times=[0.0])
+    corridor.check(np.linspace(0.0, 4.0, 9).reshape(3, 3))
+    corridor.check([])
     with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 1 at t=5\.0 "
                                          r"\(lower=2\.0, upper=2\.0\)$"):
-        band.check(np.arange(0.0, 10.0, 0.5))
+        corridor.check(np.arange(0.0, 10.0, 0.5))
     with pytest.raises(ValueError, match=r"^times must be finite, got nan at index 2$"):
-        band.check([0.0, 1.0, np.nan])
+        corridor.check([0.0, 1.0, np.nan])
 
 
 # -- docstrings ---------------------------------------------------------------------------------

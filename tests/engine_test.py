@@ -67,8 +67,8 @@ def test_user_plant_equals_ctrlbounds_blocks(name, noisy):
     assert clsys.spec.path == "functions" and clsys.spec.plant_dynamics.linear_output
     T = np.linspace(0.0, 5.0, 501)
     f = ex.disturbance(5.0) if noisy else None
-    got = cb.simulate(clsys, T, x0, f, **TIGHT)
-    want = cb.simulate(ex.loop(name).clsys, T, x0, f, **TIGHT)
+    got = cb.simulate(clsys, T, f, x0, **TIGHT)
+    want = cb.simulate(ex.loop(name).clsys, T, f, x0, **TIGHT)
     assert got.inside and want.inside and got.path == "functions" and want.path == "matrix"
     np.testing.assert_allclose(got.signal("y"), want.signal("y"), rtol=0, atol=1e-7)
     np.testing.assert_allclose(got.signal("u"), want.signal("u"), rtol=1e-6, atol=1e-6)
@@ -78,12 +78,12 @@ def test_user_plant_equals_ctrlbounds_blocks(name, noisy):
 
 def test_statespace_and_transfer_function_plants_take_the_matrix_path():
     """``ct.ss`` and ``ct.tf`` plants become matrices; Example 7's response is unchanged."""
-    want = cb.simulate(ex.loop("example7").clsys, 5.0, ex.X07, ex.smooth_disturbance, **TIGHT)
+    want = cb.simulate(ex.loop("example7").clsys, 5.0, ex.smooth_disturbance, ex.X07, **TIGHT)
     ctrl = ex.loop("example7").clsys.spec.controller
     phi = ex.loop("example7").phi
     ss_plant = ct.ss(ex.A7, np.hstack([ex.B7, ex.D7]), ex.L7, 0, inputs=["u[0]", "f[0]"],
                      outputs=["y[0]"], name="ss_plant")
-    got = cb.simulate(cb.closed_loop(ss_plant, phi, ctrl), 5.0, ex.X07, ex.smooth_disturbance, **TIGHT)
+    got = cb.simulate(cb.closed_loop(ss_plant, phi, ctrl), 5.0, ex.smooth_disturbance, ex.X07, **TIGHT)
     assert got.path == "matrix"
     np.testing.assert_allclose(got.signal("y"), want.signal("y"), rtol=0, atol=1e-9)
     # 1/(p+1)^3 from u to y: a third-order plant of relative degree 3 in controllable form
@@ -101,11 +101,11 @@ def test_user_plant_and_controller_agree_with_input_output_response():
         inputs=["u[0]", "f[0]"], outputs=["y[0]"], name="pendulum")
     ctrl = ct.nlsys(None, lambda t, x, u, p: [-(2 + np.sin(t)) * np.sinh(u[0] / 2)],
                     inputs=["eps[0]"], outputs=["u[0]"], name="ctrl")
-    band = cb.reference_corridor(lambda t: 0.3 * np.sin(t), 2.0) if hasattr(cb, "reference_corridor") \
+    corridor = cb.reference_corridor(lambda t: 0.3 * np.sin(t), 2.0) if hasattr(cb, "reference_corridor") \
         else cb.Corridor(lambda t: 0.3 * np.sin(t) - 2, lambda t: 0.3 * np.sin(t) + 2)
-    clsys = cb.closed_loop(pendulum, cb.eps_transform(band), ctrl)
+    clsys = cb.closed_loop(pendulum, cb.eps_transform(corridor), ctrl)
     T = np.linspace(0.0, 4.0, 401)
-    resp = cb.simulate(clsys, T, [0.2, 0.0], lambda t: 0.1 * np.cos(2 * t), **TIGHT)
+    resp = cb.simulate(clsys, T, lambda t: 0.1 * np.cos(2 * t), [0.2, 0.0], **TIGHT)
     source = ct.nlsys(None, lambda t, x, u, p: [0.1 * np.cos(2 * t)], inputs=0, outputs=["f[0]"],
                       name="source")
     closed = ct.interconnect([clsys, source], inplist=[], outlist=clsys.output_labels)
@@ -121,16 +121,16 @@ def test_params_reach_the_user_functions():
     ctrl = ct.nlsys(None, lambda t, x, u, p: [0.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"],
                     name="c")
     clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(0.0, 10.0)), ctrl)
-    resp = cb.simulate(clsys, np.linspace(0, 1, 11), [1.0], params={"a": 1.0}, **TIGHT)
+    resp = cb.simulate(clsys, np.linspace(0, 1, 11), x0=[1.0], params={"a": 1.0}, **TIGHT)
     np.testing.assert_allclose(resp.signal("y")[0], np.exp(resp.time), rtol=1e-8)
 
 
 # -- exits against closed forms -------------------------------------------------------------
-def _open_loop(updfcn, outfcn, band, n=1, sigmoid="logistic"):
+def _open_loop(updfcn, outfcn, corridor, n=1, sigmoid="logistic"):
     plant = ct.nlsys(updfcn, outfcn, states=n, inputs=["u[0]"], outputs=["y[0]"], name="plant")
     ctrl = ct.nlsys(None, lambda t, x, u, p: [0.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"],
                     name="ctrl")
-    return cb.closed_loop(plant, cb.eps_transform(band, sigmoid), ctrl)
+    return cb.closed_loop(plant, cb.eps_transform(corridor, sigmoid), ctrl)
 
 
 @pytest.mark.parametrize("sigmoid", ["logistic", "rational", "exponential"])
@@ -144,7 +144,7 @@ def test_riccati_plant_exits_at_pi_over_4(method, sigmoid):
     clsys = _open_loop(lambda t, x, u, p: [1 + x[0] ** 2 + u[0]], lambda t, x, u, p: [x[0]],
                        cb.Corridor(-1.0, 1.0), sigmoid=sigmoid)
     with pytest.raises(cb.CorridorExit) as info:
-        cb.simulate(clsys, 2.0, [0.0], method=method, **TIGHT)
+        cb.simulate(clsys, 2.0, x0=[0.0], method=method, **TIGHT)
     tol = 1e-7 if method == "BDF" else 1e-8
     np.testing.assert_allclose(info.value.t, np.pi / 4, rtol=0, atol=tol)
     resp = info.value.response
@@ -158,7 +158,7 @@ def test_nonlinear_output_exit_and_drift():
                        cb.Corridor(-1.0, 8.0))
     spec = clsys.spec
     assert not spec.plant_dynamics.linear_output
-    resp = cb.simulate(clsys, 3.0, [0.0], on_exit="return", **TIGHT)
+    resp = cb.simulate(clsys, 3.0, x0=[0.0], on_exit="return", **TIGHT)
     np.testing.assert_allclose(resp.t_exit, 2.0, rtol=0, atol=1e-8)
     np.testing.assert_allclose(resp.signal("y")[0], resp.time ** 3, atol=1e-6)
     assert resp.drift.shape == resp.margin.shape and np.max(resp.drift) < 1e-7
@@ -167,8 +167,8 @@ def test_nonlinear_output_exit_and_drift():
 def test_declared_nonlinear_output_equals_exact_coordinates():
     """Forcing the (x, eps) form on a linear output gives the same y, with a small drift."""
     phi, plant, ctrl, x0 = user_loop("example5")
-    exact = cb.simulate(cb.closed_loop(plant, phi, ctrl), 3.0, x0, **TIGHT)
-    forced = cb.simulate(cb.closed_loop(plant, phi, ctrl, output="nonlinear"), 3.0, x0, **TIGHT)
+    exact = cb.simulate(cb.closed_loop(plant, phi, ctrl), 3.0, x0=x0, **TIGHT)
+    forced = cb.simulate(cb.closed_loop(plant, phi, ctrl, output="nonlinear"), 3.0, x0=x0, **TIGHT)
     np.testing.assert_allclose(forced.signal("y"), exact.signal("y"), rtol=0, atol=1e-7)
     assert 0 < np.max(forced.drift) < 1e-6
 
@@ -242,7 +242,7 @@ def test_bad_update_functions_name_block_time_and_state(updfcn, match):
     clsys = cb.closed_loop(_failing_plant(updfcn), PHI, ct.nlsys(
         None, lambda t, x, u, p: [0.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"], name="c"))
     with pytest.raises(cb.BlockError, match=match):
-        cb.simulate(clsys, 1.0, [0.1])
+        cb.simulate(clsys, 1.0, x0=[0.1])
 
 
 def test_controller_returning_nan_is_named():
@@ -252,7 +252,7 @@ def test_controller_returning_nan_is_named():
     with np.errstate(invalid="ignore"):
         with pytest.raises(cb.BlockError, match=r"^the output u of the controller 'sqrt_ctrl' "
                                                 r"returned a non-finite value \[nan\] at t=0\.25"):
-            cb.simulate(cb.closed_loop(plant, PHI, ctrl), 1.0, [0.1])
+            cb.simulate(cb.closed_loop(plant, PHI, ctrl), 1.0, x0=[0.1])
 
 
 # -- sweeps over user plants ----------------------------------------------------------------
@@ -275,7 +275,7 @@ def _loop_of_simulate(rows, T):
     out = []
     for params in rows:
         clsys, x0 = _pendulum_case(params)
-        out.append(cb.simulate(clsys, T, x0, on_exit="return"))
+        out.append(cb.simulate(clsys, T, x0=x0, on_exit="return"))
     return out
 
 
@@ -323,10 +323,10 @@ def test_reference_with_kinks_sweep_equals_simulate(offset):
     assert list(result.path) == ["batch"] * 4 and result.fraction_inside == 1.0
     for i in range(4):
         clsys, x0 = build({"a": result.params["a"][i]})
-        resp = cb.simulate(clsys, T, x0, **TIGHT)
+        resp = cb.simulate(clsys, T, x0=x0, **TIGHT)
         assert resp.inside
         np.testing.assert_allclose(result.min_margin[i], resp.min_margin, rtol=1e-6)
     clsys, x0 = build({"a": 0.5})
-    resp = cb.simulate(clsys, T, x0, **TIGHT)
+    resp = cb.simulate(clsys, T, x0=x0, **TIGHT)
     # after the ramp, eps -> 0 exponentially: y tends to the reference
     np.testing.assert_allclose(resp.signal("y")[0, -1], offset + 1.0, atol=1e-3)

@@ -101,7 +101,7 @@ def test_theorem2_eps_bound():
         ((1.0, 0.5), {"solver": "OSQP"}, ValueError, "cannot solve semidefinite programs"),
         ((1.0, 0.5), {"fallback": "GLPK"}, ValueError, "^fallback='GLPK' cannot solve"),
         ((1.0, 0.5), {"solver": 3}, TypeError, "^solver must be a solver name"),
-        ((1.0, 0.5), {"gamma": 1}, TypeError, r"^theorem2\(\) got unexpected keyword"),
+        ((1.0, 0.5), {"gamma": 1}, TypeError, r"^theorem2\(\) got an unexpected keyword argument 'gamma'"),
     ],
 )
 def test_theorem2_bad_input(args, kwargs, exc, match):

@@ -293,7 +293,7 @@ def test_box_vertices():
         (dict(solver="ECOS"), ValueError, "cannot solve semidefinite programs"),
         (dict(solver="MADEUP"), ValueError, "^unknown solver='MADEUP'"),
         (dict(plant=np.eye(2)), TypeError, "^plant must be a ctrlbounds PlantModel"),
-        (dict(extra=1), TypeError, r"^theorem3\(\) got unexpected keyword argument\(s\): extra"),
+        (dict(extra=1), TypeError, r"^theorem3\(\) got an unexpected keyword argument 'extra'"),
     ],
 )
 def test_theorem3_bad_input(change, exc, match):
@@ -341,8 +341,8 @@ def test_sub_corridor_stand_in_logistic_closed_form():
 
 
 def test_sub_corridor_real_transform_time_varying():
-    band = cb.Corridor(lambda t: -1.0 - np.exp(-t), 1.0)   # width 2 + e^-t
-    phi = cb.eps_transform(band, sigmoid="logistic")
+    corridor = cb.Corridor(lambda t: -1.0 - np.exp(-t), 1.0)   # width 2 + e^-t
+    phi = cb.eps_transform(corridor, sigmoid="logistic")
     t = np.linspace(0.0, 5.0, 11)
     theta_max = 3.0
     sc = lmi.sub_corridor(phi, t, theta_max=theta_max)
@@ -351,7 +351,7 @@ def test_sub_corridor_real_transform_time_varying():
     np.testing.assert_allclose(sc.n_upper[0], n, rtol=1e-10)
     np.testing.assert_allclose(sc.n_lower[0], n, rtol=1e-10)
     np.testing.assert_allclose(sc.upper, phi.phi(sc.n_upper, t))
-    assert np.all(sc.lower > band.lower(t)) and np.all(sc.upper < band.upper(t))
+    assert np.all(sc.lower > corridor.lower(t)) and np.all(sc.upper < corridor.upper(t))
     np.testing.assert_allclose(sc.min_n(), [n.min()])
     tb = lmi.theta_bounds(phi, t)
     np.testing.assert_allclose(tb.floor, [4 / 3.0])

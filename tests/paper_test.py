@@ -226,9 +226,9 @@ def test_every_run_stays_inside_in_process(recipe):
 
 def test_example5_corridor_starts_at_g0():
     run = paper.example5("2_9")
-    band = run.transform.band
-    assert band.upper(0.0)[0] == pytest.approx(4.01)  # ERRATA.md 7
-    assert band.lower(0.0)[0] == pytest.approx(0.8 * 4.01)
+    corridor = run.transform.corridor
+    assert corridor.upper(0.0)[0] == pytest.approx(4.01)  # ERRATA.md 7
+    assert corridor.lower(0.0)[0] == pytest.approx(0.8 * 4.01)
     assert run.f is not None and paper.example5("2_9", disturbance="zero").f is None
 
 
@@ -236,10 +236,10 @@ def test_example5_corridor_starts_at_g0():
 def test_example6_corridor_contains_y0(bounds):
     run = paper.example6(bounds)
     y0 = examples.EX6_L @ run.x0
-    assert run.transform.band.contains(y0, 0.0)
+    assert run.transform.corridor.contains(y0, 0.0)
     g0 = np.sqrt(y0 @ y0) + 0.01
     margin = 3.0 if bounds == "5_12" else 0.0
-    assert run.transform.band.upper(0.0)[0] == pytest.approx(g0 + margin)
+    assert run.transform.corridor.upper(0.0)[0] == pytest.approx(g0 + margin)
 
 
 def test_example6_plant_parameters():

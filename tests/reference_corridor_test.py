@@ -26,11 +26,11 @@ def central_difference(func, t, h=1e-6):
     return (func(t + h) - func(t - h)) / (2.0 * h)
 
 
-def assert_bounds(band, t, lower, upper, dlower, dupper, rtol=1e-13, atol=0.0):
-    np.testing.assert_allclose(band.lower(t), lower, rtol=rtol, atol=atol)
-    np.testing.assert_allclose(band.upper(t), upper, rtol=rtol, atol=atol)
-    np.testing.assert_allclose(band.dlower(t), dlower, rtol=rtol, atol=atol)
-    np.testing.assert_allclose(band.dupper(t), dupper, rtol=rtol, atol=atol)
+def assert_bounds(corridor, t, lower, upper, dlower, dupper, rtol=1e-13, atol=0.0):
+    np.testing.assert_allclose(corridor.lower(t), lower, rtol=rtol, atol=atol)
+    np.testing.assert_allclose(corridor.upper(t), upper, rtol=rtol, atol=atol)
+    np.testing.assert_allclose(corridor.dlower(t), dlower, rtol=rtol, atol=atol)
+    np.testing.assert_allclose(corridor.dupper(t), dupper, rtol=rtol, atol=atol)
 
 
 # -- the forms of the reference -------------------------------------------------------------
@@ -41,85 +41,85 @@ def assert_bounds(band, t, lower, upper, dlower, dupper, rtol=1e-13, atol=0.0):
 def test_callable_reference_with_exact_derivative(offset, vectorized):
     r = (lambda t: offset + np.sin(t)) if vectorized else (lambda t: offset + math.sin(t))
     dr = (lambda t: np.cos(t)) if vectorized else (lambda t: math.cos(t))
-    band = cb.reference_corridor(r, 0.5, cb.funnel(2.0, 1.0, 0.5), dreference=dr)
+    corridor = cb.reference_corridor(r, 0.5, cb.funnel(2.0, 1.0, 0.5), dreference=dr)
     up = 1.0 * np.exp(-0.5 * T) + 1.0
-    assert_bounds(band, T, [offset + np.sin(T) - 0.5], [offset + np.sin(T) + up],
+    assert_bounds(corridor, T, [offset + np.sin(T) - 0.5], [offset + np.sin(T) + up],
                   [np.cos(T)], [np.cos(T) - 0.5 * (up - 1.0)], rtol=1e-13, atol=1e-12)
 
 
 @pytest.mark.parametrize("offset", OFFSETS)
 def test_callable_reference_gets_the_central_difference(offset):
-    band = cb.reference_corridor(lambda t: offset + np.sin(3 * t), 0.25)
+    corridor = cb.reference_corridor(lambda t: offset + np.sin(3 * t), 0.25)
     # FunctionBound's step: error h^2 |r'''| / 6 plus rounding eps |r| / h (3.7e-5 at 1e6)
     atol = 1e-7 + 8 * np.finfo(float).eps * offset / (np.finfo(float).eps ** (1 / 3) * 20)
-    np.testing.assert_allclose(band.dlower(T)[0], 3 * np.cos(3 * T), atol=atol)
-    np.testing.assert_allclose(band.dupper(T), band.dlower(T), rtol=0, atol=0)
-    np.testing.assert_allclose(band.width(T), 0.5, rtol=1e-15 if offset < 1e6 else 1e-9)
+    np.testing.assert_allclose(corridor.dlower(T)[0], 3 * np.cos(3 * T), atol=atol)
+    np.testing.assert_allclose(corridor.dupper(T), corridor.dlower(T), rtol=0, atol=0)
+    np.testing.assert_allclose(corridor.width(T), 0.5, rtol=1e-15 if offset < 1e6 else 1e-9)
 
 
 @pytest.mark.parametrize("offset", OFFSETS)
 def test_bound_reference_keeps_its_exact_derivative(offset):
-    band = cb.reference_corridor(cb.sinusoid(2.0, 0.5) + offset, 0.1, 0.3)
+    corridor = cb.reference_corridor(cb.sinusoid(2.0, 0.5) + offset, 0.1, 0.3)
     r, dr = offset + 2 * np.sin(0.5 * T), np.cos(0.5 * T)
-    assert_bounds(band, T, [r - 0.1], [r + 0.3], [dr], [dr], atol=1e-12)
-    np.testing.assert_array_equal(band.breakpoints(0.0, 20.0), [])
+    assert_bounds(corridor, T, [r - 0.1], [r + 0.3], [dr], [dr], atol=1e-12)
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 20.0), [])
 
 
 def test_constant_reference_and_default_above():
-    band = cb.reference_corridor(5.0, 1.0)
-    assert_bounds(band, T, np.full((1, T.size), 4.0), np.full((1, T.size), 6.0), 0 * T[None], 0 * T[None])
+    corridor = cb.reference_corridor(5.0, 1.0)
+    assert_bounds(corridor, T, np.full((1, T.size), 4.0), np.full((1, T.size), 6.0), 0 * T[None], 0 * T[None])
 
 
 @pytest.mark.parametrize("offset", OFFSETS)
 def test_sampled_reference_is_interpolated_piecewise_linearly(offset):
     times = np.array([0.0, 2.0, 5.0, 6.0, 12.0])
     values = offset + np.array([0.0, 1.0, 1.0, -2.0, 0.5])
-    band = cb.reference_corridor((times, values), 0.2, 0.4)
+    corridor = cb.reference_corridor((times, values), 0.2, 0.4)
     t = np.linspace(-3.0, 15.0, 1001)
     r = np.interp(t, times, values)  # holds the end values outside
     slope = np.select([t < 0, t < 2, t < 5, t < 6, t < 12], [0.0, 0.5, 0.0, -3.0, 2.5 / 6], 0.0)
-    assert_bounds(band, t, [r - 0.2], [r + 0.4], [slope], [slope], rtol=1e-15, atol=1e-12)
+    assert_bounds(corridor, t, [r - 0.2], [r + 0.4], [slope], [slope], rtol=1e-15, atol=1e-12)
     # kinks where the slope changes: 0 (0 -> 0.5), 2, 5, 6, 12; none at a straight sample
-    np.testing.assert_array_equal(band.breakpoints(-1.0, 20.0), times)
-    np.testing.assert_array_equal(band.breakpoints(0.0, 12.0), [2.0, 5.0, 6.0])
+    np.testing.assert_array_equal(corridor.breakpoints(-1.0, 20.0), times)
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 12.0), [2.0, 5.0, 6.0])
 
 
 def test_sampled_reference_without_slope_change_has_no_kink_there():
-    band = cb.reference_corridor(([0.0, 1.0, 2.0, 3.0], [1.0, 1.0, 2.0, 3.0]), 0.5)
-    np.testing.assert_array_equal(band.breakpoints(-1.0, 5.0), [1.0, 3.0])
+    corridor = cb.reference_corridor(([0.0, 1.0, 2.0, 3.0], [1.0, 1.0, 2.0, 3.0]), 0.5)
+    np.testing.assert_array_equal(corridor.breakpoints(-1.0, 5.0), [1.0, 3.0])
 
 
 def test_multichannel_sampled_reference_with_vector_margins():
     times = [0.0, 1.0, 3.0]
     values = [[0.0, 1.0, 1.0], [1e3, 1e3 - 2.0, 1e3]]
-    band = cb.reference_corridor((times, values), [0.1, 0.2], lambda t: [0.3 + 0 * t, 0.4 + 0 * t])
-    assert band.v == 2
+    corridor = cb.reference_corridor((times, values), [0.1, 0.2], lambda t: [0.3 + 0 * t, 0.4 + 0 * t])
+    assert corridor.v == 2
     t = np.array([0.5, 1.0, 2.0, 4.0])
     r = np.array([np.interp(t, times, v) for v in values])
-    np.testing.assert_allclose(band.lower(t), r - [[0.1], [0.2]], rtol=1e-15)
-    np.testing.assert_allclose(band.upper(t), r + [[0.3], [0.4]], rtol=1e-15)
-    np.testing.assert_allclose(band.dlower(t), [[1.0, 0.0, 0.0, 0.0], [-2.0, 1.0, 1.0, 0.0]])
-    np.testing.assert_array_equal(band.breakpoints(-1.0, 5.0), [0.0, 1.0, 3.0])
+    np.testing.assert_allclose(corridor.lower(t), r - [[0.1], [0.2]], rtol=1e-15)
+    np.testing.assert_allclose(corridor.upper(t), r + [[0.3], [0.4]], rtol=1e-15)
+    np.testing.assert_allclose(corridor.dlower(t), [[1.0, 0.0, 0.0, 0.0], [-2.0, 1.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(corridor.breakpoints(-1.0, 5.0), [0.0, 1.0, 3.0])
 
 
 def test_multichannel_callable_reference_broadcasts_a_scalar_margin():
-    band = cb.reference_corridor(lambda t: [math.sin(t), 1e3 + math.cos(t)], 0.5,
+    corridor = cb.reference_corridor(lambda t: [math.sin(t), 1e3 + math.cos(t)], 0.5,
                                  dreference=lambda t: [math.cos(t), -math.sin(t)])
-    np.testing.assert_allclose(band.lower(T), [np.sin(T) - 0.5, 1e3 + np.cos(T) - 0.5], rtol=1e-14)
-    np.testing.assert_allclose(band.dupper(T), [np.cos(T), -np.sin(T)], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(corridor.lower(T), [np.sin(T) - 0.5, 1e3 + np.cos(T) - 0.5], rtol=1e-14)
+    np.testing.assert_allclose(corridor.dupper(T), [np.cos(T), -np.sin(T)], rtol=1e-14, atol=1e-15)
 
 
 def test_time_varying_margins():
-    band = cb.reference_corridor(lambda t: 1e3 + t, lambda t: 1 + np.exp(-t), cb.funnel(3.0, 1.0, 2.0),
+    corridor = cb.reference_corridor(lambda t: 1e3 + t, lambda t: 1 + np.exp(-t), cb.funnel(3.0, 1.0, 2.0),
                                  dreference=lambda t: 1.0 + 0 * t)
-    np.testing.assert_allclose(band.lower(T)[0], 1e3 + T - 1 - np.exp(-T), rtol=1e-15)
-    np.testing.assert_allclose(band.dupper(T)[0], 1 - 4 * np.exp(-2 * T), rtol=1e-13)
-    np.testing.assert_allclose(band.dlower(T)[0], 1 + np.exp(-T), rtol=1e-8)
+    np.testing.assert_allclose(corridor.lower(T)[0], 1e3 + T - 1 - np.exp(-T), rtol=1e-15)
+    np.testing.assert_allclose(corridor.dupper(T)[0], 1 - 4 * np.exp(-2 * T), rtol=1e-13)
+    np.testing.assert_allclose(corridor.dlower(T)[0], 1 + np.exp(-T), rtol=1e-8)
 
 
 def test_negative_below_puts_the_corridor_above_the_reference():
-    band = cb.reference_corridor(lambda t: np.sin(t), -0.1, 1.0)
-    assert np.all(band.lower(T) > np.sin(T))
+    corridor = cb.reference_corridor(lambda t: np.sin(t), -0.1, 1.0)
+    assert np.all(corridor.lower(T) > np.sin(T))
     with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 0 at t=0\.0 "
                                          r"\(lower=0\.1, upper=-0\.1\)$"):
         cb.reference_corridor(lambda t: np.sin(t), -0.1)
@@ -137,13 +137,13 @@ def saturated_ramp(offset):
 @pytest.mark.parametrize("exact", [True, False])
 def test_declared_kink_of_a_callable_reference(offset, exact):
     r, dr = saturated_ramp(offset)
-    band = cb.reference_corridor(r, 0.5, kinks=[5.0], dreference=dr if exact else None)
-    np.testing.assert_array_equal(band.breakpoints(0.0, 10.0), [5.0])
-    np.testing.assert_array_equal(band.breakpoints(5.0, 10.0), [])
+    corridor = cb.reference_corridor(r, 0.5, kinks=[5.0], dreference=dr if exact else None)
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 10.0), [5.0])
+    np.testing.assert_array_equal(corridor.breakpoints(5.0, 10.0), [])
     # one-sided on both sides of the kink, even within a difference step of it
     t = np.array([4.0, 5.0 - 1e-7, 5.0, 5.0 + 1e-7, 6.0])
     atol = 1e-9 + 64 * np.finfo(float).eps * offset / 1e-5
-    np.testing.assert_allclose(band.dlower(t)[0], [1.0, 1.0, 0.0, 0.0, 0.0], atol=atol)
+    np.testing.assert_allclose(corridor.dlower(t)[0], [1.0, 1.0, 0.0, 0.0, 0.0], atol=atol)
 
 
 def test_piecewise_kink_joins_are_breakpoints_of_the_corridor():
@@ -151,9 +151,9 @@ def test_piecewise_kink_joins_are_breakpoints_of_the_corridor():
                         kinks=True)
     below = cb.piecewise([1.0, cb.FunctionBound(lambda t: 1.0 + (t - 4.0) ** 2), 1.25],
                          [4.0, 4.5], kinks=[4.5])
-    band = cb.reference_corridor(ramp, below, 0.5)
-    np.testing.assert_array_equal(band.breakpoints(0.0, 10.0), [2.0, 4.5])
-    np.testing.assert_array_equal(band.breakpoints(2.0, 4.5), [])
+    corridor = cb.reference_corridor(ramp, below, 0.5)
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 10.0), [2.0, 4.5])
+    np.testing.assert_array_equal(corridor.breakpoints(2.0, 4.5), [])
 
 
 KINK_TIMES = st.lists(st.floats(0.5, 19.5), min_size=1, max_size=6, unique=True).map(sorted).filter(
@@ -166,21 +166,21 @@ def test_sampled_reference_is_c1_between_its_breakpoints(kinks, offset, seed):
     rng = np.random.default_rng(seed)
     times = np.concatenate(([0.0], kinks, [20.0]))
     values = offset + rng.uniform(-2.0, 2.0, size=times.size)
-    band = cb.reference_corridor((times, values), 0.5, 0.5, check_times=np.linspace(0.0, 20.0, 201))
-    cuts = band.breakpoints(0.0, 20.0)
+    corridor = cb.reference_corridor((times, values), 0.5, 0.5, check_times=np.linspace(0.0, 20.0, 201))
+    cuts = corridor.breakpoints(0.0, 20.0)
     assert np.all(np.diff(cuts) > 0) and np.all(np.isin(cuts, times))
     # between consecutive breakpoints the derivative is the difference quotient of the values
     edges = np.concatenate(([0.0], cuts, [20.0]))
     for a, b in zip(edges[:-1], edges[1:]):
         t = np.linspace(a, b, 7)[1:-1]
         h = 1e-3 * (b - a)
-        fd = (band.lower(t + h) - band.lower(t - h)) / (2 * h)
-        np.testing.assert_allclose(band.dlower(t), fd, rtol=1e-6, atol=1e-9 * max(1.0, offset) / h)
+        fd = (corridor.lower(t + h) - corridor.lower(t - h)) / (2 * h)
+        np.testing.assert_allclose(corridor.dlower(t), fd, rtol=1e-6, atol=1e-9 * max(1.0, offset) / h)
     # the bounds are continuous at the breakpoints; the derivative there is one of the sides
     for k in cuts:
-        np.testing.assert_allclose(band.upper(k - 1e-9), band.upper(k + 1e-9), atol=1e-8 + 1e-15 * offset)
-        sides = np.concatenate((band.dupper(k - 1e-6), band.dupper(k + 1e-6)))
-        assert np.any(np.isclose(band.dupper(k)[0], sides, rtol=1e-9, atol=1e-9))
+        np.testing.assert_allclose(corridor.upper(k - 1e-9), corridor.upper(k + 1e-9), atol=1e-8 + 1e-15 * offset)
+        sides = np.concatenate((corridor.dupper(k - 1e-6), corridor.dupper(k + 1e-6)))
+        assert np.any(np.isclose(corridor.dupper(k)[0], sides, rtol=1e-9, atol=1e-9))
 
 
 @settings(max_examples=40, deadline=None)
@@ -195,13 +195,13 @@ def test_callable_reference_with_kinks_has_one_sided_central_differences(kinks, 
         ramps = np.maximum(t[np.newaxis] - ks.reshape((-1,) + (1,) * t.ndim), 0.0)
         return offset + np.tensordot(cs, ramps, axes=1)
 
-    band = cb.reference_corridor(r, 1.0, kinks=kinks, check_times=np.linspace(0.0, 20.0, 201))
-    np.testing.assert_array_equal(band.breakpoints(0.0, 20.0), ks)
+    corridor = cb.reference_corridor(r, 1.0, kinks=kinks, check_times=np.linspace(0.0, 20.0, 201))
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 20.0), ks)
     t = np.concatenate((ks, ks - 1e-7, ks + 1e-7, np.linspace(0.0, 20.0, 41)))
     exact = np.sum(cs[:, None] * (t[None] >= ks[:, None]), axis=0)  # right-sided at a kink
     # rounding of the one-sided difference: (4 + 1 + 3) / 2 ulps of |r| over the step at t = 1
     atol = 1e-8 + 8 * np.finfo(float).eps * (offset + 60) / np.finfo(float).eps ** (1 / 3)
-    np.testing.assert_allclose(band.dlower(t)[0], exact, atol=atol)
+    np.testing.assert_allclose(corridor.dlower(t)[0], exact, atol=atol)
 
 
 # -- refused references and margins ---------------------------------------------------------
@@ -269,8 +269,8 @@ def test_jump_in_a_margin_or_a_second_channel_is_refused():
 def test_steep_but_continuous_reference_is_accepted_on_coarse_check_times():
     # the bisection between check times resolves the transition (1e-4 wide) and sees no jump
     r = lambda t: np.tanh(1e4 * (t - 5.0))  # noqa: E731
-    band = cb.reference_corridor(r, 0.5, check_times=np.linspace(0.0, 10.0, 11))
-    np.testing.assert_allclose(band.lower([0.0, 10.0])[0], [-1.5, 0.5])
+    corridor = cb.reference_corridor(r, 0.5, check_times=np.linspace(0.0, 10.0, 11))
+    np.testing.assert_allclose(corridor.lower([0.0, 10.0])[0], [-1.5, 0.5])
 
 
 @pytest.mark.parametrize("reference, message", [
@@ -349,10 +349,10 @@ def test_interpolated_compiles_to_its_jet():
 def test_reference_corridor_in_a_closed_loop_stays_inside():
     """A plant written with ct.nlsys-level pieces tracks a sampled reference near 1e3."""
     A, B, D, L = [[0, 1], [1, 2]], [[0], [1]], [[1], [1]], [[1, 2]]
-    band = cb.reference_corridor(([0.0, 5.0, 10.0, 20.0], [1e3 + 3, 1e3 + 5, 1e3 + 5, 1e3 + 4]),
+    corridor = cb.reference_corridor(([0.0, 5.0, 10.0, 20.0], [1e3 + 3, 1e3 + 5, 1e3 + 5, 1e3 + 4]),
                                  cb.funnel(3.0, 0.5, 0.5))
-    clsys = cb.closed_loop(cb.linear_plant(A, B, L, D), cb.eps_transform(band, sigmoid="logistic"),
+    clsys = cb.closed_loop(cb.linear_plant(A, B, L, D), cb.eps_transform(corridor, sigmoid="logistic"),
                            cb.state_feedback(A, B, L, K=1.0))
     resp = cb.simulate(clsys, np.linspace(0.0, 20.0, 2001), x0=[1e3 + 2, 0.5], f=lambda t: np.sin(3 * t))
     assert resp.inside and resp.min_margin > 0
-    np.testing.assert_array_equal(band.breakpoints(0.0, 20.0), [5.0, 10.0])
+    np.testing.assert_array_equal(corridor.breakpoints(0.0, 20.0), [5.0, 10.0])

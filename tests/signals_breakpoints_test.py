@@ -185,7 +185,7 @@ def test_a_declared_pulse_is_integrated_exactly():
 
 
 def _pulse_response(clsys, x0, f, T):
-    return cb.simulate(clsys, T, x0, f, rtol=1e-10, atol=1e-12)
+    return cb.simulate(clsys, T, f, x0, rtol=1e-10, atol=1e-12)
 
 
 @pytest.fixture(scope="module")

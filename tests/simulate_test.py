@@ -32,12 +32,12 @@ def test_examples_stay_strictly_inside(name, noisy):
     assert resp.inside and resp.t_exit is None and resp.exit_channel is None
     np.testing.assert_array_equal(resp.time, ex.T_GRID)  # the whole 20 s, not truncated
     assert np.all(resp.margin > 0) and resp.min_margin == np.min(resp.margin)
-    band = ex.loop(name).phi.band
+    corridor = ex.loop(name).phi.corridor
     y, t = resp.signal("y"), resp.time
-    assert y.shape == (band.v, t.size)
-    assert np.all(band.lower(t) < y) and np.all(y < band.upper(t))
-    np.testing.assert_allclose(resp.margin, band.margin(y, t), rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(resp.lower, band.lower(t))
+    assert y.shape == (corridor.v, t.size)
+    assert np.all(corridor.lower(t) < y) and np.all(y < corridor.upper(t))
+    np.testing.assert_allclose(resp.margin, corridor.margin(y, t), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(resp.lower, corridor.lower(t))
     assert np.all(np.isfinite(resp.signal("u"))) and np.all(np.isfinite(resp.signal("eps")))
 
 
@@ -94,7 +94,7 @@ def test_simulate_agrees_with_input_output_response(name, t_end, smooth):
     system = _reference(example, f)
     ref = ct.input_output_response(system, T, np.zeros((system.ninputs, T.size)), X0,
                                    solve_ivp_method="LSODA", solve_ivp_kwargs=TIGHT)
-    resp = cb.simulate(clsys, T, example.x0, f, **TIGHT)
+    resp = cb.simulate(clsys, T, f, example.x0, **TIGHT)
     assert resp.output_labels == ref.output_labels
     np.testing.assert_allclose(resp.signal("y"), ref.outputs[: example.phi.v], rtol=0, atol=1e-6)
     _close(resp.outputs, ref.outputs)
@@ -120,7 +120,7 @@ def test_eps_dynamics_2_8a_hold_along_the_response(name, noisy):
     h, t_end = 5e-5, 3.0
     T = np.arange(0.0, t_end + h / 2, h)
     f = ex.disturbance(t_end) if noisy else ex.smooth_disturbance
-    resp = cb.simulate(example.clsys, T, example.x0, f, **TIGHT)
+    resp = cb.simulate(example.clsys, T, f, example.x0, **TIGHT)
     eps, t = resp.signal("eps"), resp.time
     # fourth-order central differences of the response's eps
     fd = (-eps[:, 4:] + 8 * eps[:, 3:-1] - 8 * eps[:, 1:-3] + eps[:, :-4]) / (12 * h)
@@ -148,17 +148,17 @@ def test_state_feedback_cancels_LA_x_along_example5():
 # -- corridor exits -------------------------------------------------------------------------
 
 
-def _first_exit(y_of_t, band, t_end, dt):
+def _first_exit(y_of_t, corridor, t_end, dt):
     """First ``(t, channel, side)`` where ``y_of_t`` reaches a bound: grid scan, then brentq."""
     t = np.arange(0.0, t_end + dt / 2, dt)
     Y = np.array([y_of_t(s) for s in t]).T
     best = None
     for k in range(Y.shape[0]):
-        for side, gaps in (("lower", Y[k] - band.lower(t)[k]), ("upper", band.upper(t)[k] - Y[k])):
+        for side, gaps in (("lower", Y[k] - corridor.lower(t)[k]), ("upper", corridor.upper(t)[k] - Y[k])):
             hit = np.flatnonzero(gaps <= 0)
             if hit.size:
                 sign = 1.0 if side == "lower" else -1.0
-                bound = band.lower if side == "lower" else band.upper
+                bound = corridor.lower if side == "lower" else corridor.upper
                 root = brentq(lambda s: sign * (y_of_t(s)[k] - bound(s)[k]),
                               t[hit[0] - 1], t[hit[0]], xtol=1e-14, rtol=1e-14)
                 best = min(best or (np.inf,), (root, k, side))
@@ -196,7 +196,7 @@ EXPECTED_SIDES = {"example5-K0": (0, "upper"), "example5-open": (0, "upper"),
 def _expected_exit(case):
     """The independent ``(t, channel, side)`` of an exit case."""
     example, y_of_t, t_end, dt = EXITS[case]
-    return _first_exit(y_of_t, example.phi.band, t_end, dt)
+    return _first_exit(y_of_t, example.phi.corridor, t_end, dt)
 
 
 def test_exit_of_example5_with_K0_is_closed_form():
@@ -212,14 +212,14 @@ def test_exit_raises_at_the_right_time_and_channel(case):
     T = np.linspace(0.0, t_end, 101)
     match = rf"^y\[{channel}\] left the corridor through its {side} bound at t=\d\.\d+(e-\d+)?: y="
     with pytest.raises(cb.CorridorExit, match=match) as info:
-        cb.simulate(example.clsys, T, example.x0, **TIGHT)
+        cb.simulate(example.clsys, T, x0=example.x0, **TIGHT)
     err = info.value
     np.testing.assert_allclose(err.t, t_star, rtol=0, atol=1e-8)
     assert err.channel == channel
-    bound = example.phi.band.upper(err.t) if side == "upper" else example.phi.band.lower(err.t)
+    bound = example.phi.corridor.upper(err.t) if side == "upper" else example.phi.corridor.lower(err.t)
     np.testing.assert_allclose(err.value, bound[channel], rtol=0, atol=1e-9)
     assert (err.lower, err.upper) == pytest.approx(
-        (example.phi.band.lower(err.t)[channel], example.phi.band.upper(err.t)[channel]), abs=1e-12)
+        (example.phi.corridor.lower(err.t)[channel], example.phi.corridor.upper(err.t)[channel]), abs=1e-12)
     assert f"t={err.t:.9g}" in str(err) and f"y={err.value:.12g}" in str(err)
     assert not err.response.inside and err.response.t_exit == err.t
 
@@ -229,7 +229,7 @@ def test_exit_returns_the_truncated_response(case):
     example, _, t_end, _ = EXITS[case]
     t_star, channel, _ = _expected_exit(case)
     T = np.linspace(0.0, t_end, 101)
-    resp = cb.simulate(example.clsys, T, example.x0, on_exit="return", **TIGHT)
+    resp = cb.simulate(example.clsys, T, x0=example.x0, on_exit="return", **TIGHT)
     assert not resp.inside and resp.exit_channel == channel
     np.testing.assert_allclose(resp.t_exit, t_star, rtol=0, atol=1e-8)
     assert resp.time[-1] == resp.t_exit and resp.time.size < T.size
@@ -250,7 +250,7 @@ def _ramp_to_the_upper_bound(t0, c):
     Returns the loop, x0 (y(t0) = 0.9 g(t0)) and the exit time by brentq on the closed form.
     """
     example = ex.example5(K=0.0)
-    upper = lambda t: example.phi.band.upper(t)[0]  # noqa: E731
+    upper = lambda t: example.phi.corridor.upper(t)[0]  # noqa: E731
     y0 = 0.9 * upper(t0)
     t_star = brentq(lambda t: y0 + 3.0 * c * (t - t0) - upper(t), t0, t0 + 1.0, xtol=1e-15, rtol=1e-15)
     return example, np.array([y0, 0.0]), t_star  # L5 = [1, 2]
@@ -267,12 +267,12 @@ def test_exit_faster_than_the_float_spacing_of_t(t0, method):
     example, x0, t_star = _ramp_to_the_upper_bound(t0, 1.0)
     T = np.linspace(t0, t0 + 1.0, 11)
     with pytest.raises(cb.CorridorExit, match=r"^y\[0\] left the corridor through its upper bound") as info:
-        cb.simulate(example.clsys, T, x0, 1.0, method=method)
+        cb.simulate(example.clsys, T, 1.0, x0, method=method)
     np.testing.assert_allclose(info.value.t, t_star, rtol=0, atol=1e-8)
-    resp = cb.simulate(example.clsys, T, x0, 1.0, method=method, on_exit="return")
+    resp = cb.simulate(example.clsys, T, 1.0, x0, method=method, on_exit="return")
     assert not resp.inside and resp.exit_channel == 0 and resp.t_exit == info.value.t
     np.testing.assert_array_equal(resp.time, [t0, resp.t_exit])
-    np.testing.assert_allclose(resp.exit_value, example.phi.band.upper(resp.t_exit)[0], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(resp.exit_value, example.phi.corridor.upper(resp.t_exit)[0], rtol=0, atol=1e-8)
 
 
 def test_exit_before_the_first_output_time_of_a_segment():
@@ -281,9 +281,9 @@ def test_exit_before_the_first_output_time_of_a_segment():
     # `sol.t < t_exit` raised TypeError.
     example = ex.example5(K=0.0)
     f = cb.PiecewiseConstant([0.0, 0.005], [0.0, 1.0])  # y = 4 until 0.005, then y' = 3
-    upper = lambda t: example.phi.band.upper(t)[0]  # noqa: E731
+    upper = lambda t: example.phi.corridor.upper(t)[0]  # noqa: E731
     t_star = brentq(lambda t: 4.0 + 3.0 * (t - 0.005) - upper(t), 0.005, 0.01, xtol=1e-15, rtol=1e-15)
-    resp = cb.simulate(example.clsys, [0.0, 0.01], example.x0, f, on_exit="return", **TIGHT)
+    resp = cb.simulate(example.clsys, [0.0, 0.01], f, example.x0, on_exit="return", **TIGHT)
     assert not resp.inside and resp.exit_channel == 0
     np.testing.assert_allclose(resp.t_exit, t_star, rtol=0, atol=1e-10)
     np.testing.assert_array_equal(resp.time, [0.0, resp.t_exit])
@@ -297,7 +297,7 @@ def test_an_output_already_past_the_exit_threshold_has_left_at_the_start():
     for K in (0.0, 1.0):
         example = ex.example5(K=K)
         y0 = ex.G0_5 - 5e-15 * 0.2 * ex.G0_5  # the corridor is (0.8 g, g), g(0) = 4.01
-        resp = cb.simulate(example.clsys, 0.01, [y0, 0.0], on_exit="return")
+        resp = cb.simulate(example.clsys, 0.01, x0=[y0, 0.0], on_exit="return")
         assert not resp.inside and resp.t_exit == 0.0 and resp.exit_channel == 0
         np.testing.assert_array_equal(resp.time, [0.0])
         assert resp.margin[0, -1] < 1e-14 * 0.2 * ex.G0_5
@@ -308,7 +308,7 @@ def _example6_corner(a1, a2, a3, b, g1, g2, g3):
     A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [a1, a2, a3]])
     G = np.zeros((3, 3))
     G[2] = [g1, g2, g3]
-    plant = cb.sector_plant(A, G, lambda x, t: np.sin(x), b * ex.B6, ex.L6, ex.D6)
+    plant = cb.sector_plant(A, b * ex.B6, ex.L6, ex.D6, G=G, nonlinearity=lambda x, t: np.sin(x))
     x0 = np.array([5 / 3, 2 / 3, -1.0])
     phi = cb.eps_transform(cb.corridor_5_11(np.linalg.norm(ex.L6 @ x0) + 0.01), "logistic")
     K1, K2 = 0.01 * np.array([[0.0, 0.0], [-1.0, -1.0]]), np.array([[1.5, -1.75], [-1.0, 1.0]])
@@ -339,7 +339,7 @@ def test_example6_corners_that_crashed_the_exit_location(corner, t_end, t_exit):
     f = cb.simulation.FunctionSignal(lambda t: 0.1 + np.sin(3 * t), size=1) + noise.map(
         lambda d: cb.saturate(d / 0.3))
     with pytest.raises(cb.CorridorExit) as info:
-        cb.simulate(clsys, t_end, x0, f)
+        cb.simulate(clsys, t_end, f, x0)
     resp = info.value.response
     assert not resp.inside and resp.time[-1] == resp.t_exit == info.value.t
     assert np.all(np.isfinite(resp.outputs)) and np.all(np.isfinite(resp.states))
@@ -370,8 +370,8 @@ def test_general_path_matches_fused_path(noisy):
     fused = ex.loop("example5")
     T = np.linspace(0.0, 1.0, 101)
     f = ex.disturbance(1.0) if noisy else None
-    got = cb.simulate(user.clsys, T, user.x0, f, **TIGHT)
-    want = cb.simulate(fused.clsys, T, fused.x0, f, **TIGHT)
+    got = cb.simulate(user.clsys, T, f, user.x0, **TIGHT)
+    want = cb.simulate(fused.clsys, T, f, fused.x0, **TIGHT)
     assert got.inside and got.output_labels == want.output_labels
     np.testing.assert_array_equal(got.time, want.time)
     np.testing.assert_allclose(got.signal("y"), want.signal("y"), rtol=0, atol=1e-6)
@@ -385,12 +385,12 @@ def test_user_controller_exit_is_located_exactly():
     user = ex.example5(controller=_user_state_feedback(ex.A5, ex.B5, ex.L5, 0.0))
     t_star = 2 * np.log(3.91 / 3.9)
     T = np.linspace(0.0, 0.02, 201)
-    resp = cb.simulate(user.clsys, T, user.x0, on_exit="return", **TIGHT)
+    resp = cb.simulate(user.clsys, T, x0=user.x0, on_exit="return", **TIGHT)
     assert not resp.inside and resp.exit_channel == 0 and resp.path == "functions"
     np.testing.assert_allclose(resp.t_exit, t_star, rtol=0, atol=1e-8)
     assert resp.time[-1] == resp.t_exit and resp.min_margin >= 0
     with pytest.raises(cb.CorridorExit, match=r"^y\[0\] left the corridor through its upper bound"):
-        cb.simulate(user.clsys, T, user.x0, **TIGHT)
+        cb.simulate(user.clsys, T, x0=user.x0, **TIGHT)
 
 
 # -- bad input ------------------------------------------------------------------------------
@@ -413,7 +413,7 @@ def test_user_controller_exit_is_located_exactly():
 )
 def test_initial_output_outside_the_corridor(name, x0, match):
     with pytest.raises(ValueError, match=match):
-        cb.simulate(ex.loop(name).clsys, 1.0, x0)
+        cb.simulate(ex.loop(name).clsys, 1.0, x0=x0)
 
 
 def test_initial_margin_fixes_an_outside_start():
@@ -421,41 +421,41 @@ def test_initial_margin_fixes_an_outside_start():
     phi = cb.eps_transform(cb.initial_margin(ex.corridor5(), 0.5, 2.0))  # (5_12)
     clsys = cb.closed_loop(cb.linear_plant(ex.A5, ex.B5, ex.L5, D=ex.D5), phi,
                            cb.state_feedback(ex.A5, ex.B5, ex.L5, 1.0))
-    assert cb.simulate(clsys, 5.0, x0).inside
+    assert cb.simulate(clsys, 5.0, x0=x0).inside
 
 
 def test_general_path_checks_the_initial_output():
     user = ex.example5(controller=_user_state_feedback(ex.A5, ex.B5, ex.L5, 1.0))
     with pytest.raises(ValueError, match=r"^y\[0\]\(0\) = 4\.2 is not inside .*cb\.initial_margin"):
-        cb.simulate(user.clsys, 1.0, [2.0, 1.1])
+        cb.simulate(user.clsys, 1.0, x0=[2.0, 1.1])
 
 
 @pytest.mark.parametrize(
     "name, args, kwargs, match",
     [
-        ("example7", (1.0, [2.0, 1.0, 1.0, 0.0]), {},
+        ("example7", (1.0, None, [2.0, 1.0, 1.0, 0.0]), {},
          r"^x0 must have 3 entries \(the plant's state\) or 6 \(plant and controller states\), got 4$"),
-        ("example6", (1.0, [1.0, 1.0]), {}, r"^x0 must have 3 entries"),
-        ("example5", (1.0, [[2.0, 1.0], [2.0, 1.0]]), {}, r"^x0 must be a vector"),
-        ("example5", (1.0, [2.0, np.nan]), {}, r"^x0 must be finite"),
-        ("example5", (1.0, ex.X05, [0.1, 0.2]), {}, r"^f must have size 1, got a signal of size 2$"),
-        ("example5", (1.0, ex.X05, np.inf), {}, r"^f must be finite"),
-        ("example5", (1.0, ex.X05, cb.band_limited_white_noise(0.1, 0.1, 1.0, seed=0, size=2)), {},
+        ("example6", (1.0, None, [1.0, 1.0]), {}, r"^x0 must have 3 entries"),
+        ("example5", (1.0, None, [[2.0, 1.0], [2.0, 1.0]]), {}, r"^x0 must be a vector"),
+        ("example5", (1.0, None, [2.0, np.nan]), {}, r"^x0 must be finite"),
+        ("example5", (1.0, [0.1, 0.2], ex.X05), {}, r"^f must have size 1, got a signal of size 2$"),
+        ("example5", (1.0, np.inf, ex.X05), {}, r"^f must be finite"),
+        ("example5", (1.0, cb.band_limited_white_noise(0.1, 0.1, 1.0, seed=0, size=2), ex.X05), {},
          r"^f must have size 1, got a signal of size 2$"),
-        ("example5", ([0.0, 1.0, 0.5], ex.X05), {}, r"^T must be strictly increasing: T\[1\]=.*1\.0.* is "
+        ("example5", ([0.0, 1.0, 0.5], None, ex.X05), {}, r"^T must be strictly increasing: T\[1\]=.*1\.0.* is "
                                                     r"followed by T\[2\]=.*0\.5"),
-        ("example5", ([0.0, 1.0, 1.0, 2.0], ex.X05), {}, r"^T must be strictly increasing"),
-        ("example5", ([0.0, np.nan, 2.0], ex.X05), {}, r"^T must be finite"),
-        ("example5", ([0.0], ex.X05), {}, r"^T must be a 1-D array of at least 2 times"),
-        ("example5", (np.zeros((2, 3)), ex.X05), {}, r"^T must be a 1-D array of at least 2 times"),
-        ("example5", (-1.0, ex.X05), {}, r"^T must be > 0, got T=-1\.0"),
-        ("example5", (np.inf, ex.X05), {}, r"^T must be finite"),
-        ("example5", (1.0, ex.X05), {"on_exit": "warn"},
+        ("example5", ([0.0, 1.0, 1.0, 2.0], None, ex.X05), {}, r"^T must be strictly increasing"),
+        ("example5", ([0.0, np.nan, 2.0], None, ex.X05), {}, r"^T must be finite"),
+        ("example5", ([0.0], None, ex.X05), {}, r"^T must be a 1-D array of at least 2 times"),
+        ("example5", (np.zeros((2, 3)), None, ex.X05), {}, r"^T must be a 1-D array of at least 2 times"),
+        ("example5", (-1.0, None, ex.X05), {}, r"^T must be > 0, got T=-1\.0"),
+        ("example5", (np.inf, None, ex.X05), {}, r"^T must be finite"),
+        ("example5", (1.0, None, ex.X05), {"on_exit": "warn"},
          r"^on_exit must be one of \('raise', 'return'\), got 'warn'$"),
-        ("example5", (1.0, ex.X05), {"rtol": 0.0}, r"^rtol must be > 0, got rtol=0\.0$"),
-        ("example5", (1.0, ex.X05), {"atol": np.nan}, r"^atol must be finite"),
-        ("example5", (1.0, ex.X05), {"max_step": 0.0}, r"^max_step must be a positive number"),
-        ("example5", (1.0, ex.X05), {"exit_margin": -1e-3}, r"^exit_margin must be > 0"),
+        ("example5", (1.0, None, ex.X05), {"rtol": 0.0}, r"^rtol must be > 0, got rtol=0\.0$"),
+        ("example5", (1.0, None, ex.X05), {"atol": np.nan}, r"^atol must be finite"),
+        ("example5", (1.0, None, ex.X05), {"max_step": 0.0}, r"^max_step must be a positive number"),
+        ("example5", (1.0, None, ex.X05), {"exit_margin": -1e-3}, r"^exit_margin must be > 0"),
     ],
 )
 def test_simulate_rejects_bad_values(name, args, kwargs, match):
@@ -466,21 +466,21 @@ def test_simulate_rejects_bad_values(name, args, kwargs, match):
 def test_simulate_rejects_a_disturbance_for_a_plant_without_one():
     clsys = cb.closed_loop(cb.linear_plant(ex.A5, ex.B5, ex.L5), ex.loop("example5").phi,
                            cb.state_feedback(ex.A5, ex.B5, ex.L5, 1.0))
-    assert cb.simulate(clsys, 1.0, ex.X05).inside
+    assert cb.simulate(clsys, 1.0, x0=ex.X05).inside
     for f in (0.1, ex.smooth_disturbance, ex.disturbance(1.0)):
         with pytest.raises(ValueError, match=r"^f was given but the plant has no disturbance input"):
-            cb.simulate(clsys, 1.0, ex.X05, f)
+            cb.simulate(clsys, 1.0, f, ex.X05)
 
 
 @pytest.mark.parametrize(
     "call, match",
     [
-        (lambda c: cb.simulate(c, 1.0, ex.X05, tol=1e-6),
-         r"^simulate\(\) got unexpected keyword argument\(s\): tol$"),
-        (lambda c: cb.simulate(c, 1.0, ex.X05, None, "LSODA"), r"takes from 3 to 4 positional arguments"),
-        (lambda c: cb.simulate(c.spec.plant, 1.0, ex.X05), r"^clsys must come from cb\.closed_loop"),
-        (lambda c: cb.simulate(c, 1.0, ex.X05, "noise"), r"^f must be None, a Signal, a callable"),
-        (lambda c: cb.simulate(c, 1.0, ex.X05, rtol="tight"), r"^rtol must be a real number"),
+        (lambda c: cb.simulate(c, 1.0, x0=ex.X05, tol=1e-6),
+         r"^simulate\(\) got an unexpected keyword argument 'tol'$"),
+        (lambda c: cb.simulate(c, 1.0, None, ex.X05, "LSODA"), r"takes from 2 to 4 positional arguments"),
+        (lambda c: cb.simulate(c.spec.plant, 1.0, x0=ex.X05), r"^clsys must come from cb\.closed_loop"),
+        (lambda c: cb.simulate(c, 1.0, "noise", ex.X05), r"^f must be None, a Signal, a callable"),
+        (lambda c: cb.simulate(c, 1.0, x0=ex.X05, rtol="tight"), r"^rtol must be a real number"),
     ],
     ids=["unknown-keyword", "positional-option", "not-a-closed-loop", "f-string", "rtol-string"],
 )
@@ -491,7 +491,31 @@ def test_simulate_rejects_bad_types(call, match):
 
 def test_simulate_accepts_a_horizon_and_the_whole_state():
     example = ex.loop("example7")
-    resp = cb.simulate(example.clsys, 0.5, np.concatenate([example.x0, np.zeros(3)]))
+    resp = cb.simulate(example.clsys, 0.5, x0=np.concatenate([example.x0, np.zeros(3)]))
     np.testing.assert_array_equal(resp.time, np.linspace(0.0, 0.5, 2001))
-    again = cb.simulate(example.clsys, 0.5, example.x0)
+    again = cb.simulate(example.clsys, 0.5, x0=example.x0)
     np.testing.assert_array_equal(resp.outputs, again.outputs)
+
+
+def test_the_argument_order_of_0_1_is_refused_with_the_new_order():
+    """simulate(clsys, T, x0, f) of ctrlbounds 0.1 is a TypeError naming the 0.2 order."""
+    example = ex.loop("example5")
+    f = ex.disturbance(1.0)
+    with pytest.raises(TypeError, match=r"^x0 is a disturbance \(.*\), not an initial state: the "
+                                        r"order is simulate\(clsys, T, f, x0\)"):
+        cb.simulate(example.clsys, 1.0, example.x0, f)
+    with pytest.raises(TypeError, match=r"^f has 2 entries, the size of an initial state, but the "
+                                        r"plant has 1 disturbance inputs: the order is"):
+        cb.simulate(example.clsys, 1.0, example.x0)
+    by_keyword = cb.simulate(example.clsys, 1.0, x0=example.x0, f=f)
+    by_position = cb.simulate(example.clsys, 1.0, f, example.x0)
+    np.testing.assert_array_equal(by_keyword.outputs, by_position.outputs)
+
+
+def test_x0_defaults_to_zero_as_in_python_control():
+    """Without x0 the plant starts at zero, like ct.input_output_response's initial_state."""
+    A, B, L = [[-1.0]], [[1.0]], [[1.0]]
+    clsys = cb.closed_loop(cb.linear_plant(A, B, L), cb.eps_transform(cb.Corridor(-1.0, 2.0)),
+                           cb.state_feedback(A, B, L, 1.0))
+    np.testing.assert_array_equal(cb.simulate(clsys, 1.0).states,
+                                  cb.simulate(clsys, 1.0, x0=[0.0]).states)

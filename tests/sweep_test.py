@@ -34,7 +34,7 @@ def build6(p):
     A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [p["a1"], p["a2"], p["a3"]]])
     G = np.zeros((3, 3))
     G[2] = [p["g1"], p["g2"], p["g3"]]
-    plant = cb.sector_plant(A, G, lambda x, t: np.sin(x), p["b"] * B_NOMINAL, L6, D6)
+    plant = cb.sector_plant(A, p["b"] * B_NOMINAL, L6, D6, G=G, nonlinearity=lambda x, t: np.sin(x))
     return cb.closed_loop(plant, PHI6, CTRL6), X0
 
 
@@ -59,7 +59,7 @@ def loop_outcomes(build, result, T, f=None):
     out = []
     for i in range(len(result)):
         clsys, x0 = build(result.case(i).params)
-        out.append(cb.simulate(clsys, T, x0, f, on_exit="return"))
+        out.append(cb.simulate(clsys, T, f, x0, on_exit="return"))
     return out
 
 
@@ -322,8 +322,8 @@ def test_bad_arguments():
         sweep(build1, space, 1.0, n=2, tol=1e-3)
     with pytest.raises(TypeError, match="^executor must be"):
         sweep(build1, space, 1.0, n=2, executor=4, progress=False)
-    with pytest.raises(ValueError, match="^unknown method 'LSODA'"):
-        sweep(build1, space, 1.0, n=2, method="LSODA", progress=False)
+    with pytest.raises(ValueError, match="^unknown method 'Euler'; use one of \\('RK45', "):
+        sweep(build1, space, 1.0, n=2, method="Euler", progress=False)
     with pytest.raises(ValueError, match="^T must be > 0"):
         sweep(build1, space, -1.0, n=2, progress=False)
 
@@ -447,3 +447,16 @@ def test_dask_cluster_matches_single_process():
         np.testing.assert_allclose(getattr(remote, name), getattr(local, name), rtol=1e-12)
     for name in local.names:
         np.testing.assert_array_equal(remote.params[name], local.params[name])
+
+
+@pytest.mark.parametrize("method", ["LSODA", "BDF"])
+def test_a_method_without_batch_solver_runs_each_case_through_simulate(method):
+    """``method`` is a solve_ivp name in sweep as in simulate; non-batch ones go case by case."""
+    space = {"a": (-1.0, 1.0), "K": (-1.0, 3.0)}
+    result = sweep(build1, space, 1.0, n=4, method=method, progress=False)
+    assert set(result.path) == {"simulate"}
+    for i in range(len(result)):
+        clsys, x0 = build1(result.case(i).params)
+        want = cb.simulate(clsys, np.linspace(0.0, 1.0, 2001), x0=x0, method=method,
+                           on_exit="return")
+        np.testing.assert_allclose(result.min_margin[i], want.min_margin, rtol=1e-12)

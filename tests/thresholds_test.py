@@ -57,13 +57,13 @@ class Delegating(Transform):
     """A user transform over an EpsTransform with only the four abstract methods.
 
     It inherits every generic default: ``margin`` from the rounded output
-    (``band.margin(phi(eps))``), the bisecting ``eps_at_margin``, the
+    (``corridor.margin(phi(eps))``), the bisecting ``eps_at_margin``, the
     central-difference ``curvature``, ``output_and_margin`` and
     ``time_data``/``evaluate_on``.
     """
 
     def __init__(self, inner):
-        self.inner, self.band = inner, inner.band
+        self.inner, self.corridor = inner, inner.corridor
 
     def phi(self, eps, t):
         return self.inner.phi(eps, t)
@@ -98,7 +98,7 @@ def test_eps_at_margin_is_the_closed_form_at_every_offset(sigmoid, lower, width,
     np.testing.assert_allclose([eps_low[0], eps_up[0]], [-want, want], rtol=4 * ULP)
     assert float(saturation_limit(phi, 0.0, margin)[0]) == max(-eps_low[0], eps_up[0])
     below, above = phi.distances(np.array([eps_low[0], eps_up[0]]), np.zeros(2))
-    true_width = phi.band.width(0.0)[0]
+    true_width = phi.corridor.width(0.0)[0]
     np.testing.assert_allclose([below[0, 0], above[0, 1]], margin * true_width, rtol=64 * ULP)
 
 
@@ -107,15 +107,15 @@ def test_saturation_limit_before_and_after():
     for lower in [128.0, 1e3, 1e6]:
         phi = cb.eps_transform(cb.Corridor(lower, lower + 1.0), "logistic")
         with np.errstate(all="ignore"):  # the old formula: an inverse at an absolute position
-            old = np.abs(phi.inverse(phi.band.upper(0.0) - EXIT_MARGIN, 0.0))
+            old = np.abs(phi.inverse(phi.corridor.upper(0.0) - EXIT_MARGIN, 0.0))
         assert np.isinf(old)
         np.testing.assert_allclose(saturation_limit(phi, 0.0, EXIT_MARGIN), 32.236191301916634,
                                    rtol=4 * ULP)
 
 
 def test_eps_at_margin_shapes_and_time_independence():
-    band = cb.Corridor([0.0, 1e6], [1.0, 1e6 + 2.0])
-    phi = cb.eps_transform(band, "exponential")
+    corridor = cb.Corridor([0.0, 1e6], [1.0, 1e6 + 2.0])
+    phi = cb.eps_transform(corridor, "exponential")
     low, up = phi.eps_at_margin(1e-6, np.linspace(0.0, 3.0, 4))
     assert low.shape == up.shape == (2, 4)
     assert np.all(low == low[0, 0]) and np.all(up == -low)
@@ -145,7 +145,7 @@ def test_output_at_eps_at_margin_is_margin_widths_from_the_bound(sigmoid, lower,
     phi = cb.eps_transform(cb.Corridor(lower, lower + width), sigmoid)
     eps_low, eps_up = phi.eps_at_margin(margin, 0.0)
     below, above = phi.distances(np.array([eps_low[0], eps_up[0]]), np.zeros(2))
-    true_width = phi.band.width(0.0)[0]
+    true_width = phi.corridor.width(0.0)[0]
     # eps is rounded: for s ~ e^-|eps| that is |eps| ulps of s, for the rational s ~ 1/|eps| one.
     tol = 8 * ULP * (1.0 if sigmoid == "rational" else max(1.0, abs(eps_up[0])))
     np.testing.assert_allclose([below[0, 0], above[0, 1]], margin * true_width, rtol=tol)
@@ -192,9 +192,9 @@ def drift_loop(lower, width, sigmoid, gain=0.0):
     """``x' = f`` (u = 0 with ``gain = 0``) on ``(lower, lower + width)``, from the middle."""
     plant = cb.linear_plant([[0.0]], [[1.0]], [[1.0]], D=[[1.0]])
     ctrl = cb.state_feedback([[0.0]], [[1.0]], [[1.0]], K=gain)
-    band = cb.Corridor(lower, lower + width)
-    clsys = cb.closed_loop(plant, cb.eps_transform(band, sigmoid), ctrl)
-    lo, up = float(band.lower(0.0)[0]), float(band.upper(0.0)[0])
+    corridor = cb.Corridor(lower, lower + width)
+    clsys = cb.closed_loop(plant, cb.eps_transform(corridor, sigmoid), ctrl)
+    lo, up = float(corridor.lower(0.0)[0]), float(corridor.upper(0.0)[0])
     return clsys, lo, up, lo + 0.5 * (up - lo)
 
 
@@ -235,8 +235,7 @@ def test_drift_exits_at_half_width_time_with_every_method(lower, sigmoid, method
     clsys, lo, up, y0 = drift_loop(lower, 1.0, sigmoid)
     rtol, atol = METHOD_TOLERANCES[method]
     with pytest.raises(cb.CorridorExit) as info:
-        cb.simulate(clsys, np.linspace(0.0, 1.0, 11), [y0], f=1.0, method=method, rtol=rtol,
-                    atol=atol)
+        cb.simulate(clsys, np.linspace(0.0, 1.0, 11), x0=[y0], f=1.0, method=method, rtol=rtol, atol=atol)
     assert abs(info.value.t - 0.5) < 1e-8
     assert abs(info.value.t - exit_time(lo, up, y0, 1.0)) < 1e-8
     assert info.value.channel == 0 and info.value.upper == up
@@ -254,8 +253,7 @@ def test_drift_exits_at_half_width_time_with_every_method(lower, sigmoid, method
 def test_drift_exits_at_the_scaled_time_for_every_width(lower, width, sigmoid, direction):
     """``f = +-width``: in eps-coordinates every corridor is the same loop, eq. (2_3)."""
     clsys, lo, up, y0 = drift_loop(lower, width, sigmoid)
-    response = cb.simulate(clsys, np.linspace(0.0, 1.0, 11), [y0], f=direction * (up - lo),
-                           rtol=1e-10, atol=1e-12, on_exit="return")
+    response = cb.simulate(clsys, np.linspace(0.0, 1.0, 11), x0=[y0], f=direction * (up - lo), rtol=1e-10, atol=1e-12, on_exit="return")
     assert response.t_exit is not None and response.exit_channel == 0
     assert abs(response.t_exit - exit_time(lo, up, y0, direction)) < 1e-8
     # It stops at the relative margin, on the side it ran to: the event's time is exact to
@@ -269,8 +267,7 @@ def test_drift_exits_at_the_scaled_time_for_every_width(lower, width, sigmoid, d
 def test_drift_with_a_tiny_gain_exits(sigmoid):
     """``u = -1e-12 eps`` barely slows the drift; with an infinite threshold the run hung."""
     clsys, lo, up, y0 = drift_loop(1e3, 1.0, sigmoid, gain=1e-12)
-    response = cb.simulate(clsys, np.linspace(0.0, 1.0, 11), [y0], f=1.0, rtol=1e-10,
-                           atol=1e-12, on_exit="return")
+    response = cb.simulate(clsys, np.linspace(0.0, 1.0, 11), x0=[y0], f=1.0, rtol=1e-10, atol=1e-12, on_exit="return")
     assert abs(response.t_exit - 0.5) < 1e-8
 
 
@@ -363,10 +360,10 @@ BANDS = {
 }
 
 
-@pytest.mark.parametrize("band", list(BANDS))
+@pytest.mark.parametrize("corridor", list(BANDS))
 @pytest.mark.parametrize("sigmoid", SIGMOIDS)
-def test_closed_form_curvature_matches_the_generic_differences(band, sigmoid):
-    phi = cb.eps_transform(BANDS[band](), sigmoid)
+def test_closed_form_curvature_matches_the_generic_differences(corridor, sigmoid):
+    phi = cb.eps_transform(BANDS[corridor](), sigmoid)
     rng = np.random.default_rng(3)
     t = rng.uniform(0.0, 5.0, 7)
     eps = rng.normal(scale=2.0, size=(phi.v, 7))
@@ -380,10 +377,10 @@ def test_closed_form_curvature_matches_the_generic_differences(band, sigmoid):
         np.testing.assert_array_equal(got, want)
 
 
-@pytest.mark.parametrize("band", list(BANDS))
+@pytest.mark.parametrize("corridor", list(BANDS))
 @pytest.mark.parametrize("sigmoid", SIGMOIDS)
-def test_output_and_margin_matches_phi_and_margin(band, sigmoid):
-    phi = cb.eps_transform(BANDS[band](), sigmoid)
+def test_output_and_margin_matches_phi_and_margin(corridor, sigmoid):
+    phi = cb.eps_transform(BANDS[corridor](), sigmoid)
     rng = np.random.default_rng(5)
     t = np.linspace(0.0, 4.0, 9)
     eps = rng.normal(scale=20.0, size=(3, phi.v, t.size))

@@ -103,8 +103,8 @@ def channels(draw):
         sign = draw(st.sampled_from([1.0, -1.0]))
         g = sign * cb.funnel(draw(st.floats(0.1, 5)), draw(st.floats(0.1, 5)), draw(st.floats(0, 2)))
         r_low = draw(st.floats(-2, 2))
-        band = cb.scaled_corridor(g, r_low, r_low + draw(st.floats(0.1, 2)))
-        return band.bounds
+        corridor = cb.scaled_corridor(g, r_low, r_low + draw(st.floats(0.1, 2)))
+        return corridor.bounds
     if kind == "user callables":  # derivatives by finite differences
         a, b, w = draw(st.floats(0, 2)), draw(st.floats(0.5, 2)), draw(st.floats(0, 3))
         return (lambda t: -b - a * np.exp(-t), lambda t: b + a * np.sin(w * t) ** 2)
@@ -135,7 +135,7 @@ def eps_vectors(v, bound):
 
 def resolution(phi, y, t):
     """Change of eps that one rounding of y causes: ulp(|y| + |bounds|) / (dPhi/deps)."""
-    lo, up = phi.band.lower(t), phi.band.upper(t)
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
     eps = phi.inverse(y, t)
     return 8 * np.spacing(np.abs(y) + np.abs(lo) + np.abs(up)) / phi.deps(eps, t)
 
@@ -156,7 +156,7 @@ def test_inverse_of_phi_is_identity(phi, t, data):
 @PROPERTY
 @given(phi=transforms(), t=times, data=st.data())
 def test_phi_of_inverse_is_identity(phi, t, data):
-    lo, up = phi.band.lower(t), phi.band.upper(t)
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
     # from 1e-300: closer to a bound eps may lie beyond the float range (the rational
     # sigmoid's eps ~ -width / (2 (y - lower)) overflows to -inf, correctly rounded)
     u = np.array(data.draw(st.lists(st.floats(1e-300, 1, exclude_max=True),
@@ -172,7 +172,7 @@ def test_phi_of_inverse_is_identity(phi, t, data):
 @PROPERTY
 @given(phi=transforms(), t=times, data=st.data())
 def test_phi_is_strictly_inside(phi, t, data):
-    lo, up = phi.band.lower(t), phi.band.upper(t)
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
     eps = data.draw(eps_vectors(phi.v, 20.0))
     y = phi.phi(eps, t)
     assert np.all((lo < y) & (y < up))  # condition (a)
@@ -192,7 +192,7 @@ def test_deps_matches_central_difference(phi, t, data):
     eps = data.draw(eps_vectors(phi.v, 20.0))
     h = 1e-6 * np.maximum(1.0, np.abs(eps))
     fd = (phi.phi(eps + h, t) - phi.phi(eps - h, t)) / (2 * h)
-    lo, up = phi.band.lower(t), phi.band.upper(t)
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
     d = phi.deps(eps, t)
     assert np.all(d > 0)
     # 1e-6 (up - lo): the truncation error at the kink of s'' at eps = 0 (Examples 1, 4)
@@ -205,7 +205,7 @@ def test_dt_matches_central_difference(phi, t, data):
     eps = data.draw(eps_vectors(phi.v, 20.0))
     h = 1e-6 * max(1.0, t)
     fd = (phi.phi(eps, t + h) - phi.phi(eps, t - h)) / (2 * h)
-    scale = np.abs(phi.band.dlower(t)) + np.abs(phi.band.dupper(t)) + np.abs(phi.band.width(t))
+    scale = np.abs(phi.corridor.dlower(t)) + np.abs(phi.corridor.dupper(t)) + np.abs(phi.corridor.width(t))
     assert np.all(np.abs(phi.dt(eps, t) - fd) <= 1e-6 * np.abs(fd) + 1e-6 * scale)
 
 
@@ -218,8 +218,8 @@ def test_vectorized_over_time_matches_pointwise(phi, t, data):
     # numpy's vectorized exp and sin may differ from the scalar ones in the last place, so
     # the bounds may differ by an ulp: allow for its effect (and for the bisection of user
     # sigmoids, which stops when all entries have converged)
-    lo, up = phi.band.lower(t), phi.band.upper(t)
-    ulp = 4 * np.spacing(np.abs(lo) + np.abs(up) + np.abs(phi.band.dlower(t)) + np.abs(phi.band.dupper(t)))
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
+    ulp = 4 * np.spacing(np.abs(lo) + np.abs(up) + np.abs(phi.corridor.dlower(t)) + np.abs(phi.corridor.dupper(t)))
     atol = {"phi": ulp, "deps": ulp, "dt": ulp, "inverse": resolution(phi, y, t) + 1e-14}
     for method, arg in (("phi", eps), ("deps", eps), ("dt", eps), ("inverse", y)):
         got = getattr(phi, method)(arg, t)
@@ -266,7 +266,7 @@ def decimal_eps(sigmoid, y, lo, up):
 def test_inverse_near_the_bounds(band_name, sigmoid, side, rel):
     phi = cb.eps_transform(NEAR_BANDS[band_name], sigmoid)
     t = np.array([0.0, 0.7, 3.0, 11.0])
-    lo, up = phi.band.lower(t), phi.band.upper(t)
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
     if rel == "next float":
         y = np.nextafter(lo, up) if side == "lower" else np.nextafter(up, lo)
     else:
@@ -334,7 +334,7 @@ def test_large_eps_is_finite_warning_free_and_exact(band_name, sigmoid):
         for got in (y, d_eps, d_t, below, above):
             assert np.all(np.isfinite(got))
         s, sc, ds = decimal_sigmoid(sigmoid, value)
-        lo, up, dlo, dup = phi.band.evaluate(t)
+        lo, up, dlo, dup = phi.corridor.evaluate(t)
         for i in range(phi.v):
             for j in range(t.size):
                 L, U = Decimal(float(lo[i, j])), Decimal(float(up[i, j]))
@@ -390,7 +390,7 @@ def test_shapes(v, m, sigmoid):
 
 
 @pytest.mark.parametrize("sigmoid", SIGMOIDS, ids=sigmoid_id)
-@pytest.mark.parametrize("band, eps, t", [
+@pytest.mark.parametrize("corridor, eps, t", [
     (cb.corridor_5_11(2.01), np.array([-2.0, 3.0]), 0.7),  # the simulator's fast path
     (cb.corridor_5_11(2.01), [-2.0, 3.0], np.float64(0.7)),
     (cb.corridor_5_11(2.01), np.array([[-2.0, 0.0], [3.0, 40.0]]), np.array([0.7, 2.0])),
@@ -398,8 +398,8 @@ def test_shapes(v, m, sigmoid):
     (cb.scaled_corridor(-cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0), 1.5, 0.7),
     (cb.scaled_corridor(-cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0), [1.5, -700.0], [0.7, 3.0]),
 ], ids=["float t", "float64 t, list eps", "arrays", "broadcast", "v=1 scalars", "v=1 flat"])
-def test_evaluate_is_phi_deps_dt(sigmoid, band, eps, t):
-    phi = cb.eps_transform(band, sigmoid)
+def test_evaluate_is_phi_deps_dt(sigmoid, corridor, eps, t):
+    phi = cb.eps_transform(corridor, sigmoid)
     got = phi.evaluate(eps, t)
     want = (phi.phi(eps, t), phi.deps(eps, t), phi.dt(eps, t))
     for g, w in zip(got, want):
@@ -448,7 +448,7 @@ def test_wrongly_shaped_eps_and_y(eps, t):
 def test_inverse_outside_is_infinite_on_the_side_it_left(sigmoid):
     phi = cb.eps_transform(moving_band(1), sigmoid)
     t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    lo, up = phi.band.lower(t)[0], phi.band.upper(t)[0]
+    lo, up = phi.corridor.lower(t)[0], phi.corridor.upper(t)[0]
     y = np.array([[lo[0] - 1.0, lo[1], up[2], up[3] + 1e-9, np.nan, np.inf, -np.inf]])
     with np.errstate(all="raise"):
         eps = phi.inverse(y, t)[0]
@@ -458,13 +458,13 @@ def test_inverse_outside_is_infinite_on_the_side_it_left(sigmoid):
 
 
 @pytest.mark.parametrize("sigmoid", SIGMOIDS, ids=sigmoid_id)
-@pytest.mark.parametrize("band, want", [
+@pytest.mark.parametrize("corridor, want", [
     (cb.Corridor(1.0, 2.0), -np.inf), (cb.Corridor(-2.0, -1.0), np.inf),
     (cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0), -np.inf),
 ])
-def test_inverse_at_zero_for_a_corridor_excluding_zero(sigmoid, band, want):
+def test_inverse_at_zero_for_a_corridor_excluding_zero(sigmoid, corridor, want):
     # python-control evaluates static blocks with zero inputs first (STYLE.md)
-    phi = cb.eps_transform(band, sigmoid)
+    phi = cb.eps_transform(corridor, sigmoid)
     with np.errstate(all="raise"):
         assert phi.inverse(0.0, 0.0)[0] == want
         assert np.all(phi.inverse(np.zeros((1, 3)), np.array([0.0, 1.0, 2.0])) == want)
@@ -515,8 +515,8 @@ def test_example_1(r, sign):
     np.testing.assert_allclose(phi.inverse(y, TT), sign * errata, rtol=1e-12, atol=1e-13)
     # the corridor (r - 1) g < y < (r + 1) g for g > 0, turned around for g < 0
     lo, up = sorted([(r - 1) * gt, (r + 1) * gt], key=lambda b: b[0])
-    np.testing.assert_allclose(phi.band.lower(TT)[0], lo, rtol=1e-14)
-    np.testing.assert_allclose(phi.band.upper(TT)[0], up, rtol=1e-14)
+    np.testing.assert_allclose(phi.corridor.lower(TT)[0], lo, rtol=1e-14)
+    np.testing.assert_allclose(phi.corridor.upper(TT)[0], up, rtol=1e-14)
 
 
 @pytest.mark.parametrize("r_low, r_up", [(0.5, 1.5), (0.8, 1.0)])
@@ -630,9 +630,9 @@ def test_sigmoid_names(name, cls):
 
 
 def test_default_sigmoid_is_logistic_and_classes_are_accepted():
-    band = cb.Corridor(0.0, 1.0)
-    assert cb.eps_transform(band).sigmoid.name == "logistic"
-    assert isinstance(cb.eps_transform(band, CauchySigmoid).sigmoid, CauchySigmoid)
+    corridor = cb.Corridor(0.0, 1.0)
+    assert cb.eps_transform(corridor).sigmoid.name == "logistic"
+    assert isinstance(cb.eps_transform(corridor, CauchySigmoid).sigmoid, CauchySigmoid)
 
 
 @pytest.mark.parametrize("sig", SIGMOIDS, ids=sigmoid_id)
@@ -724,9 +724,9 @@ def test_bad_user_sigmoids(sig, message):
 
 
 def test_eps_transform_bad_arguments():
-    with pytest.raises(TypeError, match=r"^band must be a ctrlbounds.Corridor, got tuple"):
+    with pytest.raises(TypeError, match=r"^corridor must be a ctrlbounds.Corridor, got tuple"):
         cb.eps_transform((0.0, 1.0))
-    with pytest.raises(TypeError, match=r"^eps_transform\(\) got unexpected keyword argument\(s\): sigma"):
+    with pytest.raises(TypeError, match=r"^eps_transform\(\) got an unexpected keyword argument 'sigma'"):
         cb.eps_transform(cb.Corridor(0.0, 1.0), sigma="logistic")
 
 
@@ -734,12 +734,12 @@ def test_evaluate_on_matches_evaluate_and_checks_shapes():
     phi = cb.eps_transform(cb.corridor_5_11(3.0), "logistic")
     t = np.linspace(0.0, 4.0, 5)
     eps = np.random.default_rng(3).normal(scale=5.0, size=(2, 5))
-    for got, want in zip(phi.evaluate_on(eps, phi.band.evaluate(t)), phi.evaluate(eps, t)):
+    for got, want in zip(phi.evaluate_on(eps, phi.corridor.evaluate(t)), phi.evaluate(eps, t)):
         np.testing.assert_array_equal(got, want)
     with pytest.raises(ValueError, match=r"^eps has shape \(2, 4\) but the bounds have shape \(2, 5\)"):
-        phi.evaluate_on(eps[:, :4], phi.band.evaluate(t))
+        phi.evaluate_on(eps[:, :4], phi.corridor.evaluate(t))
     with pytest.raises(ValueError, match="^bounds must be"):
-        phi.evaluate_on(eps, phi.band.evaluate(t)[:2])
+        phi.evaluate_on(eps, phi.corridor.evaluate(t)[:2])
 
 
 # -- far from zero: offsets up to 1e9, widths 1e-6 to 1e6 ----------------------------------------
@@ -758,7 +758,7 @@ def test_accurate_in_relative_terms_far_from_zero(sigmoid, lower, width):
     sigmoids only: the user sigmoids above cancel in their tails (0.5 - 0.5 + ...).
     """
     phi = cb.eps_transform(cb.Corridor(lower, lower + width), sigmoid)
-    lo, up = float(phi.band.lower(0.0)[0]), float(phi.band.upper(0.0)[0])
+    lo, up = float(phi.corridor.lower(0.0)[0]), float(phi.corridor.upper(0.0)[0])
     w = up - lo
     sig = phi.sigmoid
     eps = np.concatenate([-np.logspace(3, -3, 40), [0.0], np.logspace(-3, 3, 40)])

@@ -12,7 +12,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .._validation import as_finite_scalar, as_matrix, reject_unknown_kwargs
+from .._validation import as_finite_scalar, as_matrix
 from .laws import LinearLaw
 
 __all__ = ["state_feedback", "output_feedback"]
@@ -41,7 +41,7 @@ def _gain(name, K, v):
     return as_matrix(name, K, (v, v))
 
 
-def state_feedback(A, B, L, K, name="ctrl", **kwargs):
+def state_feedback(A, B, L, K, *, name="ctrl"):
     """Theorem 2's state feedback (2_6): ``u = -(LB)^-1 [L A x + K eps]``.
 
     With it the eps-dynamics become (2_8a):
@@ -70,7 +70,6 @@ def state_feedback(A, B, L, K, name="ctrl", **kwargs):
         If ``L B`` is not square or is singular (relative degree above one:
         use :func:`~ctrlbounds.relative_degree_feedback`).
     """
-    reject_unknown_kwargs("state_feedback", kwargs)
     A = as_matrix("A", A)
     n = A.shape[0]
     if A.shape != (n, n):
@@ -95,7 +94,7 @@ def state_feedback(A, B, L, K, name="ctrl", **kwargs):
     )
 
 
-def output_feedback(K1, K2, gamma=1.0, name="ctrl", **kwargs):
+def output_feedback(K1, K2, gamma=1.0, *, name="ctrl"):
     """Theorem 3's output feedback (5_2): ``u = K1 y + gamma K2 eps``.
 
     The law does not depend on the plant's parameters.  `gamma` is the gain
@@ -112,7 +111,6 @@ def output_feedback(K1, K2, gamma=1.0, name="ctrl", **kwargs):
     control.NonlinearIOSystem
         Inputs ``y[0..v-1], eps[0..v-1]``; outputs ``u[0..m-1]``; attribute ``law``.
     """
-    reject_unknown_kwargs("output_feedback", kwargs)
     K1 = as_matrix("K1", K1)
     m, v = K1.shape
     K2 = as_matrix("K2", K2, (m, v))

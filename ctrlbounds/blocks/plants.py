@@ -16,7 +16,6 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .._validation import reject_unknown_kwargs
 from .models import PlantModel
 
 __all__ = ["linear_plant", "sector_plant", "plant_model"]
@@ -50,7 +49,7 @@ def _build(model, name, with_state_outputs):
     return sys
 
 
-def linear_plant(A, B, L, D=None, name="plant", **kwargs):
+def linear_plant(A, B, L, D=None, *, name="plant", measured_state=True):
     """Linear plant ``x' = A x + B u + D f, y = L x`` of (2_4) and (6_2).
 
     Parameters
@@ -80,12 +79,10 @@ def linear_plant(A, B, L, D=None, name="plant", **kwargs):
     >>> plant.input_labels, plant.output_labels
     (['u[0]', 'f[0]'], ['y[0]', 'x[0]', 'x[1]'])
     """
-    measured = kwargs.pop("measured_state", True)
-    reject_unknown_kwargs("linear_plant", kwargs)
-    return _build(PlantModel(A, B, L, D), name, bool(measured))
+    return _build(PlantModel(A, B, L, D), name, bool(measured_state))
 
 
-def sector_plant(A, G, nonlinearity, B, L, D=None, C=None, name="plant", **kwargs):
+def sector_plant(A, B, L, D=None, *, G, nonlinearity, sector=1.0, name="plant"):
     """Plant with a sector nonlinearity (5_1).
 
     ``x' = A x + G phi(x, t) + B u + D f``, ``y = L x``, with
@@ -94,15 +91,16 @@ def sector_plant(A, G, nonlinearity, B, L, D=None, C=None, name="plant", **kwarg
     Parameters
     ----------
     A : (n, n) array_like
-    G : (n, k) array_like
-    nonlinearity : callable
-        ``nonlinearity(x, t) -> (k,)``; Example 6 uses ``lambda x, t: np.sin(x)``.
     B : (n, m) array_like
     L : (v, n) array_like
     D : (n, l) array_like, optional
-    C : float, optional
-        Sector constant of (5_1), used by the certificate (5_Th2); default 1
-        (``phi = sin``, ERRATA.md 10).
+    G : (n, k) array_like
+        How the nonlinearity enters the state equation.
+    nonlinearity : callable
+        ``nonlinearity(x, t) -> (k,)``; Example 6 uses ``lambda x, t: np.sin(x)``.
+    sector : float, optional
+        Sector constant ``C`` of (5_1), used by the certificate (5_Th2);
+        default 1 (``phi = sin``, ERRATA.md 10).
     name : str
 
     Returns
@@ -111,8 +109,7 @@ def sector_plant(A, G, nonlinearity, B, L, D=None, C=None, name="plant", **kwarg
         Inputs ``u[i], f[j]``; outputs ``y[k]`` (the state is unmeasured in
         (5_1)); attribute ``model``.
     """
-    reject_unknown_kwargs("sector_plant", kwargs)
-    model = PlantModel(A, B, L, D, G=G, nonlinearity=nonlinearity, sector=1.0 if C is None else C)
+    model = PlantModel(A, B, L, D, G=G, nonlinearity=nonlinearity, sector=sector)
     x0 = np.zeros(model.n)
     try:
         out = np.asarray(model.nonlinearity(x0, 0.0), dtype=float)

@@ -13,7 +13,7 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-from .._validation import as_positive, reject_unknown_kwargs
+from .._validation import as_positive
 from .laws import LinearLaw
 
 __all__ = ["relative_degree_feedback", "nominal_polynomials", "filter_polynomial"]
@@ -101,7 +101,7 @@ def _balanced_ss(tf):
     return A, B * ratio, C / ratio, D
 
 
-def relative_degree_feedback(nominal, K, mu, a, name="ctrl", **kwargs):
+def relative_degree_feedback(nominal, K, mu, a, *, name="ctrl"):
     """Theorem 4's output feedback (6_5) as a state-space IO system.
 
     ``u = -K Q(p) / (R(p) [p (mu p + 1)^(rho - 1) + a mu]) eps``.
@@ -133,7 +133,6 @@ def relative_degree_feedback(nominal, K, mu, a, name="ctrl", **kwargs):
         omits this assumption, ERRATA.md 15), or a `mu`, `a` pair whose
         polynomial is not Hurwitz.
     """
-    reject_unknown_kwargs("relative_degree_feedback", kwargs)
     K = as_positive("K", K)
     mu = as_positive("mu", mu)
     a = as_positive("a", a)

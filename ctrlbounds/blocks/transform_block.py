@@ -5,7 +5,6 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .._validation import reject_unknown_kwargs
 from ..transforms.base import Transform, as_margin
 
 __all__ = ["transform_system", "saturation_limit"]
@@ -52,7 +51,7 @@ def _saturated_inverse(phi, y, t, limit):
     overflowing there).  NaN stays NaN.
     """
     y = np.asarray(y, dtype=float)  # (v,): python-control's input vector
-    lo, up = phi.band.lower(t), phi.band.upper(t)
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
     width = up - lo
     with np.errstate(all="ignore"):
         p, q = (y - lo) / width, (up - y) / width
@@ -63,7 +62,7 @@ def _saturated_inverse(phi, y, t, limit):
     return np.where(np.isnan(y), np.nan, eps)
 
 
-def transform_system(phi, name="transform", *, margin=SATURATION_MARGIN, **kwargs):
+def transform_system(phi, *, name="transform", margin=SATURATION_MARGIN):
     """Static IO system ``eps = Phi^-1(y, t)``, the inverse of (2_2).
 
     Parameters
@@ -115,7 +114,6 @@ def transform_system(phi, name="transform", *, margin=SATURATION_MARGIN, **kwarg
     >>> [round(float(block.output(0.0, [], [y])[0]), 4) for y in (0.0, 19.75, 30.0)]
     [-34.5388, 0.0, 34.5388]
     """
-    reject_unknown_kwargs("transform_system", kwargs)
     margin = as_margin(margin)
     if not isinstance(phi, Transform):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")

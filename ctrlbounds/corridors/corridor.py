@@ -101,8 +101,8 @@ class Corridor:
     Examples
     --------
     >>> import numpy as np, ctrlbounds as cb
-    >>> band = cb.Corridor(lambda t: -1 - np.exp(-t), 1.0)
-    >>> band.v, band.contains([0.5], 0.0)
+    >>> corridor = cb.Corridor(lambda t: -1 - np.exp(-t), 1.0)
+    >>> corridor.v, corridor.contains([0.5], 0.0)
     (1, True)
     """
 
@@ -182,8 +182,8 @@ class Corridor:
         Examples
         --------
         >>> import ctrlbounds as cb
-        >>> band = cb.reference_corridor(([0.0, 1.0, 2.0], [0.0, 1.0, 1.5]), 0.2)
-        >>> band.breakpoints(0.0, 5.0)
+        >>> corridor = cb.reference_corridor(([0.0, 1.0, 2.0], [0.0, 1.0, 1.5]), 0.2)
+        >>> corridor.breakpoints(0.0, 5.0)
         array([1., 2.])
         """
         return _union([self._lower.breakpoints(t0, t1), self._upper.breakpoints(t0, t1)])
@@ -246,12 +246,12 @@ class Corridor:
         Examples
         --------
         >>> import ctrlbounds as cb
-        >>> band = cb.Corridor(0.0, lambda t: 1.0 - t / 10)
+        >>> corridor = cb.Corridor(0.0, lambda t: 1.0 - t / 10)
         Traceback (most recent call last):
         ...
         ValueError: corridor is empty: lower >= upper in channel 0 at t=10.0 (lower=0.0, upper=0.0)
-        >>> band = cb.Corridor(0.0, lambda t: 1.0 - t / 10, check_times=[0.0, 5.0])
-        >>> band.check([1.0, 2.0])
+        >>> corridor = cb.Corridor(0.0, lambda t: 1.0 - t / 10, check_times=[0.0, 5.0])
+        >>> corridor.check([1.0, 2.0])
         """
         t = np.asarray(times, dtype=float).reshape(-1)
         bad = ~np.isfinite(t)

@@ -93,17 +93,17 @@ def reference_corridor(reference, below, above=None, *, dreference=None, kinks=N
     Track a ramp that stops at ``t = 2``, within 0.1 below and 0.3 above:
 
     >>> import numpy as np, ctrlbounds as cb
-    >>> band = cb.reference_corridor(([0.0, 2.0, 10.0], [0.0, 1.0, 1.0]), 0.1, 0.3)
-    >>> band.lower(1.0), band.upper(1.0), band.dupper(1.0)
+    >>> corridor = cb.reference_corridor(([0.0, 2.0, 10.0], [0.0, 1.0, 1.0]), 0.1, 0.3)
+    >>> corridor.lower(1.0), corridor.upper(1.0), corridor.dupper(1.0)
     (array([0.4]), array([0.8]), array([0.5]))
-    >>> band.breakpoints(0.0, 20.0)
+    >>> corridor.breakpoints(0.0, 20.0)
     array([2.])
 
     A callable reference far from zero, with its kink declared:
 
     >>> r = lambda t: 1e3 + np.minimum(t, 5.0)
-    >>> band = cb.reference_corridor(r, 0.5, kinks=[5.0], dreference=lambda t: 1.0 * (t < 5))
-    >>> band.width(7.0), band.breakpoints(0.0, 10.0)
+    >>> corridor = cb.reference_corridor(r, 0.5, kinks=[5.0], dreference=lambda t: 1.0 * (t < 5))
+    >>> corridor.width(7.0), corridor.breakpoints(0.0, 10.0)
     (array([1.]), array([5.]))
     """
     times = as_check_times(check_times)

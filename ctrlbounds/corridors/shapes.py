@@ -236,28 +236,54 @@ def scaled_corridor(g, r_low, r_up, *, check_times=None):
                     check_times=times)
 
 
-def initial_margin(corridor, g6, k0, *, check_times=None):
-    """Widen a corridor by ``+/- g6 e^{-k0 t}``, eq. (5_12).
+def initial_margin(corridor, g6, rate, *, check_times=None):
+    """Widen a corridor by ``+/- g6 e^{-rate t}``, eq. (5_12).
 
     Use it when ``y(0)`` is uncertain: the corridor is wider by ``g6`` at
-    ``t = 0`` on both sides, and the extra room decays at rate ``k0``.
+    ``t = 0`` on both sides, and the extra room decays at ``rate`` (the
+    paper's ``k0``).
+
+    Parameters
+    ----------
+    corridor : Corridor
+        The corridor to widen.
+    g6 : float
+        Extra room at ``t = 0`` on each side, ``>= 0``.
+    rate : float
+        Decay rate ``k0 >= 0`` of the extra room.
+    check_times : array_like, optional
+        Times at which the widened corridor is checked (as in
+        :class:`~ctrlbounds.Corridor`).
+
+    Returns
+    -------
+    Corridor
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> wide = cb.initial_margin(cb.Corridor(-1.0, 1.0), g6=3.0, rate=2.0)
+    >>> wide.lower(0.0), wide.upper(0.0)
+    (array([-4.]), array([4.]))
     """
     if not isinstance(corridor, Corridor):
         raise TypeError(f"corridor must be a ctrlbounds.Corridor, got {type(corridor).__name__}")
     g6 = as_positive("g6", g6, strict=False)
-    k0 = as_positive("k0", k0, strict=False)
-    extra = exp_decay(g6, k0)
+    rate = as_positive("rate", rate, strict=False)
+    extra = exp_decay(g6, rate)
     lower, upper = corridor.bounds
     return Corridor(lower - extra, upper + extra, check_times=check_times)
 
 
-def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, check_times=None):
+def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, rate=0.5,
+                  check_times=None):
     """The two-channel corridor (5_11) of Example 6.
 
     ``upper_1 = (g0 - g1) e^{-kt} + g1``, ``upper_2 = (g0 - g2) cos(kt) + g4``,
     ``lower_1 = (g0 - g2) e^{-kt} + g3``, ``lower_2 = cos(kt) + g5``, with
     the paper's defaults ``g1 = 0.1, g2 = 2, g3 = -0.2, g4 = g0 - 0.1,
-    g5 = 0.8, k = 0.5``; the paper takes ``g0 = |y(0)| + 0.01``.
+    g5 = 0.8, k = 0.5``; the paper takes ``g0 = |y(0)| + 0.01``.  The
+    paper's ``k`` is the keyword ``rate``.
     """
     g0 = as_finite_scalar("g0", g0)
     g1, g2, g3, g5 = (
@@ -265,7 +291,7 @@ def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, k=0.5, check_
         for name, value in zip(("g1", "g2", "g3", "g5"), (g1, g2, g3, g5))
     )
     g4 = g0 - 0.1 if g4 is None else as_finite_scalar("g4", g4)
-    k = as_positive("k", k, strict=False)
+    k = as_positive("rate", rate, strict=False)
     upper = [exp_decay(g0 - g1, k, g1), sinusoid(g0 - g2, k, g4, cos=True)]
     lower = [exp_decay(g0 - g2, k, g3), sinusoid(1.0, k, g5, cos=True)]
     return Corridor(lower, upper, check_times=check_times)

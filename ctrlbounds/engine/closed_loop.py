@@ -16,7 +16,6 @@ from typing import Any, Optional
 
 import control as ct
 
-from .._validation import reject_unknown_kwargs
 from ..blocks.laws import LinearLaw
 from ..blocks.models import PlantModel
 from ..blocks.transform_block import transform_system
@@ -88,7 +87,7 @@ def _labels(prefix, size):
     return [f"{prefix}[{i}]" for i in range(size)]
 
 
-def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
+def closed_loop(plant, phi, ctrl, *, name=None, output=None):
     """Closed loop of a plant, the eps-transform and a controller.
 
     Parameters
@@ -147,7 +146,6 @@ def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
     >>> clsys.spec.plant_dynamics.C          # y = x0 + x1 was found linear
     array([[1., 1.]])
     """
-    reject_unknown_kwargs("closed_loop", kwargs)
     if not isinstance(phi, Transform):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
     plant_dyn = plant_dynamics(plant, output=output)

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import reject_unknown_kwargs
 from ._inputs import analysis_matrices, law_inputs, theta_points
 
 __all__ = ["ExtendedSystem", "extended_matrices"]
@@ -90,7 +89,7 @@ def _blocks(model, K1, K2, T1, T2, theta, sign):
     return ExtendedSystem(A_e, G_e, D_e, E, np.asarray(theta, float), model.sector)
 
 
-def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)", **kwargs):
+def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)"):
     """Matrices ``A_e, G_e, D_e`` of the extended system (5_4) at one theta.
 
     Parameters
@@ -124,7 +123,6 @@ def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)", **kwa
     >>> ext.A_e.tolist()
     [[-1.0, -1.0], [0.0, -2.0]]
     """
-    reject_unknown_kwargs("extended_matrices", kwargs)
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)
     pts = theta_points(model, theta)

@@ -31,7 +31,7 @@ from typing import Optional
 
 import numpy as np
 
-from .._validation import as_positive, as_vector, frozen_array as _frozen, reject_unknown_kwargs
+from .._validation import as_positive, as_vector, frozen_array as _frozen
 from ._inputs import analysis_matrices, law_inputs, theta_floor
 from .certificate import STATUSES
 from .extended import _blocks
@@ -110,8 +110,7 @@ class InvarianceCertificate:
 
 def certify_invariance(plant, K1, K2, T1, T2, theta_min, theta_max, alpha, *, n_bound,
                        fe_bound, x_e0, convention="(2_8)", margin=DEFAULT_MARGIN,
-                       solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK, solver_options=None,
-                       **kwargs):
+                       solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK, solver_options=None):
     """Decide whether a quadratic V keeps the state in the theta box for all time.
 
     Parameters
@@ -137,7 +136,6 @@ def certify_invariance(plant, K1, K2, T1, T2, theta_min, theta_max, alpha, *, n_
     -------
     InvarianceCertificate
     """
-    reject_unknown_kwargs("certify_invariance", kwargs)
     import cvxpy as cp
 
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)

@@ -33,7 +33,7 @@ from typing import Optional
 
 import numpy as np
 
-from .._validation import as_positive, reject_unknown_kwargs
+from .._validation import as_positive
 from ._inputs import analysis_matrices, law_inputs, theta_floor
 from .certificate import Certificate
 from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
@@ -157,7 +157,7 @@ class CertifiedRegion:
 def certified_region(plant, K1, K2, T1, T2, theta_min, alpha, *, theta_ref=None,
                      optimize_T=False, convention="(2_8)", scale_max=1e4, growth=4.0, rtol=0.02,
                      margin=DEFAULT_MARGIN, solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK,
-                     solver_options=None, **kwargs):
+                     solver_options=None):
     """Largest box ``[theta_min, s theta_ref]`` on which (5_Th2) holds with one P.
 
     Parameters
@@ -198,7 +198,6 @@ def certified_region(plant, K1, K2, T1, T2, theta_min, alpha, *, theta_ref=None,
     inaccurate or failed solve counts as not certified (conservative) and
     is recorded in ``history``.
     """
-    reject_unknown_kwargs("certified_region", kwargs)
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     optimize_T = bool(optimize_T)
     if optimize_T:

@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-from .._validation import as_time_grid, frozen_array, reject_unknown_kwargs
+from .._validation import as_time_grid, frozen_array
 
 
 __all__ = ["SubCorridor", "ThetaBounds", "sub_corridor", "theta_bounds"]
@@ -104,13 +104,13 @@ def _theta(phi, eps, t):
         return np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), np.inf)
 
 
-def theta_bounds(phi, t, **kwargs):
+def theta_bounds(phi, t):
     """``min_t`` and ``max_t`` of ``1/deps(0, t)`` per channel on a time grid.
 
     Parameters
     ----------
     phi : Transform
-        E.g. ``cb.eps_transform(band, sigmoid="logistic")``.
+        E.g. ``cb.eps_transform(corridor, sigmoid="logistic")``.
     t : (M,) array_like
         Time grid.
 
@@ -118,7 +118,6 @@ def theta_bounds(phi, t, **kwargs):
     -------
     ThetaBounds
     """
-    reject_unknown_kwargs("theta_bounds", kwargs)
     t = as_time_grid("t", t)
     th0 = _theta(phi, np.zeros((phi.v, t.size)), t)
     if not np.all(np.isfinite(th0)):
@@ -144,7 +143,7 @@ def _side(phi, theta_max, t, sign, iterations):
     return lo
 
 
-def sub_corridor(phi, t, *, theta_max=None, n=None, theta_min=None, iterations=60, **kwargs):
+def sub_corridor(phi, t, *, theta_max=None, n=None, theta_min=None, iterations=60):
     """Sub-corridor ``Y_alpha`` of Theorem 1 from a bound ``N`` or a theta box.
 
     Parameters
@@ -179,7 +178,6 @@ def sub_corridor(phi, t, *, theta_max=None, n=None, theta_min=None, iterations=6
     >>> np.round(sc.n_upper, 6).tolist()                    # width 2: N = 2
     [[2.0, 2.0]]
     """
-    reject_unknown_kwargs("sub_corridor", kwargs)
     t = as_time_grid("t", t)
     v = phi.v
     if (theta_max is None) == (n is None):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_positive, reject_unknown_kwargs
+from .._validation import as_positive
 from ._inputs import analysis_matrices, law_inputs, theta_floor
 from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
 from .theorem3 import OBJECTIVES, _solve
@@ -97,7 +97,7 @@ class ThetaSweep:
 
 def theta_sweep(plant, K1, K2, T1, T2, theta_min, alpha, *, scales=None, convention="(2_8)",
                 objective="lambda_min", margin=DEFAULT_MARGIN, solver=DEFAULT_SOLVER,
-                fallback=DEFAULT_FALLBACK, solver_options=None, **kwargs):
+                fallback=DEFAULT_FALLBACK, solver_options=None):
     """Solve (5_Th2) pointwise at ``theta = s theta_min`` and record P's eigenvalues.
 
     Parameters
@@ -115,7 +115,6 @@ def theta_sweep(plant, K1, K2, T1, T2, theta_min, alpha, *, scales=None, convent
     -------
     ThetaSweep
     """
-    reject_unknown_kwargs("theta_sweep", kwargs)
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)
     alpha = as_positive("alpha", alpha)

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from .._validation import as_finite_scalar, as_positive, reject_unknown_kwargs
+from .._validation import as_finite_scalar, as_positive
 from .certificate import Certificate
 from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, check_solution, solve_sdp
 
@@ -39,7 +39,7 @@ def _lmi_th02(K, alpha, beta):
 
 
 def theorem2(K, alpha, *, beta=None, margin=DEFAULT_MARGIN, precheck=True,
-             solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK, solver_options=None, **kwargs):
+             solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK, solver_options=None):
     """Solve LMI_Th02 of Theorems 2 and 4 for the smallest beta.
 
     Parameters
@@ -97,7 +97,6 @@ def theorem2(K, alpha, *, beta=None, margin=DEFAULT_MARGIN, precheck=True,
     >>> lmi.theorem2(1.0, 1.5).status
     'infeasible'
     """
-    reject_unknown_kwargs("theorem2", kwargs)
     import cvxpy as cp
 
     K = as_positive("K", K)

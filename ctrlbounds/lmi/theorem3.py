@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_positive, reject_unknown_kwargs
+from .._validation import as_positive
 from ._inputs import analysis_matrices, convention_sign, gains, law_inputs, plant_model, theta_points
 from .certificate import Certificate
 from .extended import _blocks
@@ -302,7 +302,7 @@ def _solve(model, K1, K2, T1, T2, pts, alpha, sign, convention, *, structure, ob
 def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_min=None,
              structure="full", objective="beta", margin=DEFAULT_MARGIN, bound=None,
              precheck=True, solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK,
-             solver_options=None, **kwargs):
+             solver_options=None):
     """Solve (5_Th2) of Theorem 3 at one theta point or with one P on several.
 
     Parameters
@@ -388,7 +388,6 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
     >>> lmi.theorem3(pm, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1).feasible
     True
     """
-    reject_unknown_kwargs("theorem3", kwargs)
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)
     alpha = as_positive("alpha", alpha)
@@ -401,7 +400,7 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
 
 def search_T(plant, K1, K2, theta, alpha, *, convention="(2_8)", theta_min=None,
              objective="feasibility", margin=DEFAULT_MARGIN, bound=1e6, solver=DEFAULT_SOLVER,
-             fallback=DEFAULT_FALLBACK, solver_options=None, **kwargs):
+             fallback=DEFAULT_FALLBACK, solver_options=None):
     """Search T1, T2 and ``P = diag(P1, P2)`` satisfying (5_Th2) at the theta points.
 
     The substitutions ``Y1 = P1 T1``, ``Y2 = P2 T2`` with ``P2`` diagonal
@@ -427,7 +426,6 @@ def search_T(plant, K1, K2, theta, alpha, *, convention="(2_8)", theta_min=None,
     Certificate
         With the found ``T1``, ``T2`` and the block-diagonal ``P``.
     """
-    reject_unknown_kwargs("search_T", kwargs)
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     alpha = as_positive("alpha", alpha)
     pts = theta_points(model, theta, theta_min=theta_min)

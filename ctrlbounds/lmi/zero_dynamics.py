@@ -31,7 +31,7 @@ from typing import Optional
 import numpy as np
 import scipy.linalg
 
-from .._validation import as_matrix, as_positive, frozen_array, reject_unknown_kwargs
+from .._validation import as_matrix, as_positive, frozen_array
 from ._inputs import plant_model
 
 
@@ -70,7 +70,7 @@ class ZeroDynamicsGain:
             object.__setattr__(self, name, frozen_array(getattr(self, name), dtype=None))
 
 
-def zero_dynamics_gain(plant, *, T=None, rate=1.0, **kwargs):
+def zero_dynamics_gain(plant, *, T=None, rate=1.0):
     """Find T with ``(I - B (LB)^-1 L) A - T L`` Hurwitz, or say why none exists.
 
     Parameters
@@ -113,7 +113,6 @@ def zero_dynamics_gain(plant, *, T=None, rate=1.0, **kwargs):
     >>> zd.exists, zd.zeros.real.round(6).tolist()
     (True, [-0.5])
     """
-    reject_unknown_kwargs("zero_dynamics_gain", kwargs)
     model = plant_model(plant)
     A, B, L = model.A, model.B, model.L
     n, m, v = model.n, model.m, model.v

@@ -121,7 +121,7 @@ class Run:
         Disturbance (None for ``f = 0``).
     transform : EpsTransform
         The coordinate change ``y = Phi(eps, t)`` (2_2) and its corridor
-        (``transform.band``).
+        (``transform.corridor``).
     description : str
         One sentence: example, theorem, corridor, disturbance.
     figures : tuple of str
@@ -154,7 +154,7 @@ class Run:
         CorridorResponse
         """
         options.setdefault("on_exit", "return")
-        return cb.simulate(self.clsys, self.T, self.x0, self.f, **options)
+        return cb.simulate(self.clsys, self.T, self.f, self.x0, **options)
 
 
 @dataclass(frozen=True)
@@ -302,7 +302,7 @@ def example6_plant(*, a1=0.1, a2=-2.0, a3=-3.0, b=1.0, g_phi=EX6_G_PHI, name="pl
     A = np.array([[0, 1, 0], [0, 0, 1], [a1, a2, a3]], dtype=float)
     G = np.zeros((3, 3))
     G[2] = np.asarray(g_phi, dtype=float).reshape(3)
-    return cb.sector_plant(A, G, lambda x, t: np.sin(x), b * EX6_B, EX6_L, D=EX6_D, name=name)
+    return cb.sector_plant(A, b * EX6_B, EX6_L, G=G, nonlinearity=lambda x, t: np.sin(x), D=EX6_D, name=name)
 
 
 def example6(bounds="5_11", *, gamma=1.0, x0=None, plant=None, seed=0, horizon=HORIZON):
@@ -341,10 +341,10 @@ def example6(bounds="5_11", *, gamma=1.0, x0=None, plant=None, seed=0, horizon=H
     plant = example6_plant() if plant is None else plant
     y0 = EX6_L @ x0
     g0 = float(np.sqrt(y0 @ y0)) + 0.01
-    band = cb.corridor_5_11(g0)
+    corridor = cb.corridor_5_11(g0)
     if bounds == "5_12":
-        band = cb.initial_margin(band, 3.0, 2.0)
-    phi = cb.eps_transform(band, sigmoid="logistic")
+        corridor = cb.initial_margin(corridor, 3.0, 2.0)
+    phi = cb.eps_transform(corridor, sigmoid="logistic")
     ctrl = cb.output_feedback(EX6_K1, EX6_K2, gamma=gamma)
     suffix = "" if gamma == 1.0 else f"_gamma{gamma:g}"
     return Run(

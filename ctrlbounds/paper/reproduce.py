@@ -177,8 +177,8 @@ def _certify_theorem2(lmi, run):
 
 
 def _certify_theorem3(lmi, run):
-    d, band = run.design, run.transform.band
-    theta = 4.0 / band.width(0.0)  # the paper's vertex (ERRATA.md 4), at t = 0
+    d, corridor = run.design, run.transform.corridor
+    theta = 4.0 / corridor.width(0.0)  # the paper's vertex (ERRATA.md 4), at t = 0
     cert = lmi.theorem3(d["plant"], d["K1"], d["K2"], d["T1"], d["T2"], theta, 0.01)
     return f"(5_Th2) alpha=0.01 at theta=4/width(0) only: {_yes(cert)}"
 

@@ -18,12 +18,12 @@ import warnings
 
 import numpy as np
 
-from .._validation import as_positive, as_time_grid, as_vector, reject_unknown_kwargs
+from .._validation import as_positive, as_time_grid, as_vector
 from ..blocks.transform_block import saturation_limit
 from ..integrators.stepping import integrate_segment
 from .options import DEFAULTS, SimulationOptions
 from .response import CorridorExit, CorridorResponse
-from .signals import as_signal
+from .signals import Signal, as_signal
 
 __all__ = ["simulate", "DEFAULTS", "DisturbanceJumpWarning"]
 
@@ -52,14 +52,14 @@ def check_horizon(T):
         )
 
 
-def breakpoints(T, signal, band):
+def breakpoints(T, signal, corridor):
     """Restart times in ``(T[0], T[-1])``: the signal's jumps and the corridor's kinks."""
     cuts = np.unique(np.concatenate([np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float),
-                                     np.asarray(band.breakpoints(T[0], T[-1]), dtype=float)]))
+                                     np.asarray(corridor.breakpoints(T[0], T[-1]), dtype=float)]))
     return cuts[(cuts > T[0]) & (cuts < T[-1])]
 
 
-def check_corridor_around(band, t_last, t_exit, T):
+def check_corridor_around(corridor, t_last, t_exit, T):
     """At an exit, refuse a corridor that is empty next to it.
 
     An empty corridor (``lower >= upper``) drives ``|eps|`` to infinity,
@@ -70,12 +70,12 @@ def check_corridor_around(band, t_last, t_exit, T):
     """
     later = T[T > t_exit]
     t_next = float(later[0]) if later.size else t_exit
-    band.check(np.linspace(t_last, t_next, 65) if t_next > t_last else np.array([t_exit]))
+    corridor.check(np.linspace(t_last, t_next, 65) if t_next > t_last else np.array([t_exit]))
 
 
 def check_initial(phi, y0, t0):
     """Raise ``ValueError`` unless ``y(t0)`` is strictly inside the corridor."""
-    lo, up = phi.band.lower(t0), phi.band.upper(t0)
+    lo, up = phi.corridor.lower(t0), phi.corridor.upper(t0)
     for k in range(phi.v):
         if not lo[k] < y0[k] < up[k]:
             side = "below" if y0[k] <= lo[k] else "above"
@@ -87,11 +87,33 @@ def check_initial(phi, y0, t0):
             )
 
 
+def check_argument_order(spec, f, x0):
+    """Refuse ``simulate(clsys, T, x0, f)``, the argument order of ctrlbounds 0.1.
+
+    Since 0.2 the order is python-control's ``(sys, T, inputs, initial_state)``.
+    A disturbance in the ``x0`` slot, or an initial state in the ``f`` slot
+    of a loop whose disturbance has another size, is a swap, not a value.
+    """
+    hint = ("the order is simulate(clsys, T, f, x0) since ctrlbounds 0.2, as "
+            "ct.input_output_response(sys, T, inputs, initial_state); pass x0=... by keyword")
+    if x0 is not None and (callable(x0) or isinstance(x0, Signal)):
+        raise TypeError(f"x0 is a disturbance ({type(x0).__name__}), not an initial state: {hint}")
+    if f is None or callable(f) or isinstance(f, Signal) or x0 is not None:
+        return
+    size = np.size(f)
+    n_x, n_f = spec.plant_dynamics.n, spec.plant_dynamics.l
+    if size > 1 and size != n_f and size in (n_x, n_x + spec.controller_dynamics.q):
+        raise TypeError(f"f has {size} entries, the size of an initial state, but the plant has "
+                        f"{n_f} disturbance inputs: {hint}")
+
+
 def initial_states(clsys, x0):
     """The closed loop's initial state from the plant's (controller states zero) or all of it."""
     spec = clsys.spec
     n_plant = spec.plant_dynamics.n
     n_total = n_plant + spec.controller_dynamics.q
+    if x0 is None:
+        return np.zeros(n_total)
     x0 = as_vector("x0", x0)
     if x0.size == n_plant:
         return np.concatenate([x0, np.zeros(n_total - n_plant)])
@@ -111,9 +133,9 @@ def initial_output(clsys, X0, t0=0.0):
     return plant.output(t0, X0[: plant.n])
 
 
-def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=None,
+def simulate(clsys, T, f=None, x0=None, *, params=None, method=None, rtol=None, atol=None,
              exit_margin=None, max_step=None, max_steps=None, jump_warning=None,
-             on_exit="raise", **kwargs):
+             on_exit="raise"):
     """Simulate a corridor closed loop from :func:`~ctrlbounds.closed_loop`.
 
     Parameters
@@ -124,18 +146,20 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
     T : array_like or float
         Increasing output times (the first is the initial time), or a
         horizon ``t_end`` for ``linspace(0, t_end, 2001)``.
-    x0 : array_like
-        The plant's initial state (controller states start at zero), or the
-        whole closed-loop state (plant, then controller).
     f : None, callable, array_like or Signal, optional
-        Disturbance ``f(t)``: None (zero), a smooth callable, constants, or
-        a :class:`~ctrlbounds.Signal` such as
+        Disturbance ``f(t)``, the loop's input (``inputs`` of
+        ``ct.input_output_response``): None (zero), a smooth callable,
+        constants, or a :class:`~ctrlbounds.Signal` such as
         :func:`~ctrlbounds.band_limited_white_noise` or a
         ``FunctionSignal`` with declared breakpoints (jumps, pulses, kinks);
         the integration restarts at every breakpoint.  A callable without
         declared breakpoints is assumed smooth: a change of more than
         ``jump_warning`` between two accepted steps gives a
         :class:`DisturbanceJumpWarning`.
+    x0 : array_like, optional
+        The plant's initial state (controller states start at zero), or the
+        whole closed-loop state (plant, then controller); default zero, as
+        ``initial_state`` of ``ct.input_output_response``.
     params : dict, optional
         Parameters for the blocks' functions, as in
         ``ct.input_output_response``.
@@ -197,7 +221,7 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
     >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
     >>> clsys = cb.closed_loop(cb.linear_plant(A, B, L, D=[[1.0]]), phi,
     ...                        cb.state_feedback(A, B, L, K=2.0))
-    >>> resp = cb.simulate(clsys, 5.0, [0.5], f=lambda t: np.sin(t))
+    >>> resp = cb.simulate(clsys, 5.0, x0=[0.5], f=lambda t: np.sin(t))
     >>> resp.inside, resp.path
     (True, 'matrix')
     """
@@ -207,19 +231,19 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
             "clsys must come from cb.closed_loop (it records the corridor and the blocks); "
             "for other systems use control.input_output_response"
         )
-    reject_unknown_kwargs("simulate", kwargs)
     options = DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin,
                                max_step=max_step, max_steps=max_steps, jump_warning=jump_warning)
     if on_exit not in _ON_EXIT:
         raise ValueError(f"on_exit must be one of {_ON_EXIT}, got {on_exit!r}")
     T = time_grid(T)
     check_horizon(T)
+    check_argument_order(spec, f, x0)
     n_f = spec.plant_dynamics.l
     if n_f == 0 and f is not None:  # as_signal would broadcast a scalar to nothing
         raise ValueError("f was given but the plant has no disturbance input (it has no f[j] inputs)")
     signal = as_signal(f, n_f, t0=float(T[0]))
     phi = spec.transform
-    phi.band.check(T)
+    phi.corridor.check(T)
     loop = spec.loop(params)
     X0 = initial_states(clsys, x0)
     n_plant = spec.plant_dynamics.n
@@ -247,7 +271,7 @@ def _run(clsys, loop, T, X0, signal, options):
         return g if g == g else -np.inf
 
     times, states, exit_time = [], [], None
-    edges = np.concatenate([[T[0]], breakpoints(T, signal, phi.band), [T[-1]]])
+    edges = np.concatenate([[T[0]], breakpoints(T, signal, phi.corridor), [T[-1]]])
     budget = options.max_steps
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
@@ -259,7 +283,7 @@ def _run(clsys, loop, T, X0, signal, options):
                                     **options.solver_settings)
         budget -= seg.steps
         if seg.status != 0:
-            check_corridor_around(phi.band, seg.t[-1] if seg.t.size else a, seg.t_end, T)
+            check_corridor_around(phi.corridor, seg.t[-1] if seg.t.size else a, seg.t_end, T)
         if seg.status < 0:
             _raise_unless_exit(loop, seg, options.exit_margin)
         if seg.status != 0:  # an exit (1), or a failure while eps blew up (-1)
@@ -344,7 +368,7 @@ def _raise_unless_exit(loop, seg, exit_margin):
     """
     phi = loop.phi
     eps = seg.w_end[loop.eps]
-    relative = phi.margin(eps, seg.t_end) / phi.band.width(seg.t_end)
+    relative = phi.margin(eps, seg.t_end) / phi.corridor.width(seg.t_end)
     if not np.any(relative < np.sqrt(exit_margin)):
         raise RuntimeError(
             f"the integrator stopped at t={seg.t_end:.9g} while the output was inside the "
@@ -355,14 +379,14 @@ def _raise_unless_exit(loop, seg, exit_margin):
 
 # -- result -----------------------------------------------------------------------------------
 def _response(clsys, loop, t, states, y, u, eps, signal, margin, drift, exit_time, channel):
-    band = loop.phi.band
+    corridor = loop.phi.corridor
     exit_value = None if exit_time is None else float(y[channel, -1])
     return CorridorResponse(
         t, np.vstack([y, u, eps]), states,
         signal.sample(t) if signal.size else np.zeros((0, t.size)),
         output_labels=clsys.output_labels, state_labels=clsys.state_labels,
         input_labels=clsys.input_labels, sysname=clsys.name, issiso=False,
-        lower=band.lower(t), upper=band.upper(t), margin=margin, drift=drift,
+        lower=corridor.lower(t), upper=corridor.upper(t), margin=margin, drift=drift,
         path="matrix" if loop.linear and getattr(loop, "law", None) is not None else "functions",
         t_exit=exit_time, exit_channel=channel, exit_value=exit_value,
     )

@@ -496,7 +496,7 @@ def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callbac
     limits = loop.exit_limits(T[0], exit_margin)
     cuts = np.unique(np.concatenate(
         [np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)]
-        + [np.asarray(phi.band.breakpoints(T[0], T[-1]), dtype=float) for phi in loop.phis]))
+        + [np.asarray(phi.corridor.breakpoints(T[0], T[-1]), dtype=float) for phi in loop.phis]))
     solution = SOLVERS[method](
         loop, (T[0], T[-1]), loop.initial_states(x0s, T[0]), t_eval=T, rtol=rtol,
         atol=atol, breakpoints=cuts, event=loop.event(limits),

@@ -84,6 +84,9 @@ from .space import Interval, as_space, sample_space
 
 __all__ = ["sweep"]
 
+#: The :func:`scipy.integrate.solve_ivp` methods; ``SOLVERS`` of them have batch solvers.
+SOLVE_IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
 #: Cases per task when an executor is given (each task vectorizes its chunk).
 DEFAULT_CHUNK = 128
 
@@ -142,7 +145,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         except Exception as exc:  # noqa: BLE001 - reported per case
             out[i] = (None, _describe(exc), "none")
             continue
-        if clsys.spec.fusable:
+        if clsys.spec.fusable and options.method in SOLVERS:
             groups.setdefault(group_key(clsys.spec), []).append((i, clsys, x0))
         else:
             out[i] = _simulate_one(clsys, x0, T, f, options)
@@ -181,8 +184,8 @@ def _run_members(members, T, f, options, progress):
         specs = [clsys.spec for _, clsys, _ in members]
         signal = as_signal(f, specs[0].model.l)
         outcomes = run_group(specs, [x0 for _, _, x0 in members], T, signal,
-                             method=options["method"], rtol=options["rtol"], atol=options["atol"],
-                             exit_margin=options["exit_margin"], callback=progress)
+                             method=options.method, rtol=options.rtol, atol=options.atol,
+                             exit_margin=options.exit_margin, callback=progress)
     except Exception as exc:  # noqa: BLE001 - reported per case
         return [(None, _describe(exc), "none")] * len(members)
     # A case the batch integrator could not finish is simulated on its own.
@@ -192,9 +195,12 @@ def _run_members(members, T, f, options, progress):
 
 
 def _simulate_one(clsys, x0, T, f, options):
+    """One case by :func:`~ctrlbounds.simulate`: with the sweep's method unless it is a
+    batch one (a case the batch solver could not finish goes to simulate's default)."""
+    method = None if options.method in SOLVERS else options.method
     try:
-        response = simulate(clsys, T, x0, f, rtol=options["rtol"], atol=options["atol"],
-                            on_exit="return", exit_margin=options["exit_margin"])
+        response = simulate(clsys, T, f, x0, method=method, rtol=options.rtol,
+                            atol=options.atol, on_exit="return", exit_margin=options.exit_margin)
     except Exception as exc:  # noqa: BLE001 - reported per case
         return (None, _describe(exc), "simulate")
     return (outcome_of(response), None, "simulate")
@@ -224,8 +230,9 @@ def _check_options(build, executor, progress, chunk_size, method, checkpoint, on
                                    or not isinstance(chunk_size, numbers.Integral)
                                    or chunk_size < 1):
         raise ValueError(f"chunk_size must be a positive integer or None, got {chunk_size!r}")
-    if method not in SOLVERS:
-        raise ValueError(f"unknown method {method!r}; use one of {tuple(SOLVERS)}")
+    if method not in SOLVE_IVP_METHODS:
+        raise ValueError(f"unknown method {method!r}; use one of {SOLVE_IVP_METHODS} "
+                         f"(batch solvers: {tuple(SOLVERS)})")
     if checkpoint is not None and not isinstance(checkpoint, (str, os.PathLike)):
         raise TypeError(f"checkpoint must be a path (str or os.PathLike) or None, "
                         f"got {checkpoint!r}")
@@ -234,10 +241,8 @@ def _check_options(build, executor, progress, chunk_size, method, checkpoint, on
 
 
 def _solver_options(method, rtol, atol, exit_margin):
-    """The batch solver's options, validated by :class:`~ctrlbounds.SimulationOptions`."""
-    checked = DEFAULTS.replace(rtol=rtol, atol=atol, exit_margin=exit_margin)
-    return {"method": method, "rtol": checked.rtol, "atol": checked.atol,
-            "exit_margin": checked.exit_margin}
+    """The sweep's :class:`~ctrlbounds.SimulationOptions` (validated there)."""
+    return DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin)
 
 
 def _case_rows(points, names):
@@ -268,7 +273,7 @@ def _chunk_size(chunk_size, executor, checkpoint, count):
     return max(count, 1)
 
 
-def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=None,
+def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=None,
           progress=True, corners=False, chunk_size=None, rtol=None, atol=None,
           exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise"):
     """Simulate a family of closed loops over a parameter space.
@@ -284,14 +289,14 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
         :func:`~ctrlbounds.sweeps.space.as_space`.
     T : float or array_like
         Horizon (output times ``linspace(0, T, 2001)``) or the output times.
+    f : None, callable, array_like or Signal, optional
+        The disturbance, shared by all cases (as in ``cb.simulate``).
     n : int, optional
         Number of sampled cases (default 1000), ``>= 1``.
     sampler : {"sobol", "lhs", "random", "grid"}, optional
         How the space is sampled (:func:`~ctrlbounds.sweeps.space.sample_space`).
     seed : int or None, optional
         Seed of the sampler (default 0: reproducible).
-    f : None, callable, array_like or Signal, optional
-        The disturbance, shared by all cases (as in ``cb.simulate``).
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
         Runs chunks of cases as tasks (a ``ThreadPoolExecutor``, a
         ``ProcessPoolExecutor``, a dask ``Client`` or its
@@ -308,10 +313,13 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
     rtol, atol, exit_margin : float, optional
         As in :func:`~ctrlbounds.simulate` (defaults ``1e-8``, ``1e-10``,
         ``1e-14``).
-    method : {"Radau", "RK45"}, optional
-        Batch solver: the 7-stage Radau IIA method (default; stiff) or the
-        Dormand-Prince method of ``solve_batch`` (explicit: only for
-        non-stiff loops).
+    method : str, optional
+        A :func:`scipy.integrate.solve_ivp` method name, as in
+        :func:`~ctrlbounds.simulate`.  ``"Radau"`` (default; the 7-stage
+        Radau IIA method, stiff) and ``"RK45"`` (Dormand-Prince, explicit:
+        only for non-stiff loops) run stackable cases together in the batch
+        solvers; any other method runs every case through
+        :func:`~ctrlbounds.simulate` with that method.
     checkpoint : str or os.PathLike, optional
         A directory that keeps every finished chunk (created if needed).
         The same sweep started again with the same directory runs only
@@ -591,7 +599,7 @@ def _fingerprint(space, n, sampler, seed, corners, T, options, rows):
         "corners": bool(corners),
         "T": {"size": int(T.size), "first": float(T[0]), "last": float(T[-1])},
         "T_sha256": hashlib.sha256(np.ascontiguousarray(T, dtype=float).tobytes()).hexdigest(),
-        **options,
+        **{key: getattr(options, key) for key in ("method", "rtol", "atol", "exit_margin")},
         "cases": len(rows),
         "points_sha256": hashlib.sha256(repr(rows).encode()).hexdigest(),
     }

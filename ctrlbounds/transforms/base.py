@@ -34,6 +34,7 @@ exceeds about 128, so an inverse evaluated there is infinite.
 from __future__ import annotations
 
 import abc
+import warnings
 import numbers
 
 import numpy as np
@@ -87,7 +88,7 @@ def _bisect_margin(margin_of, centre, direction, target):
 class Transform(abc.ABC):
     """Componentwise coordinate change ``y = Phi(eps, t)`` onto a corridor.
 
-    Subclasses set :attr:`band` (the :class:`~ctrlbounds.Corridor`) and
+    Subclasses set :attr:`corridor` (the :class:`~ctrlbounds.Corridor`) and
     implement :meth:`phi`, :meth:`inverse`, :meth:`deps` and :meth:`dt`.
     :meth:`evaluate`, :meth:`margin`, :meth:`eps_at_margin`,
     :meth:`time_data` with :meth:`evaluate_on`, :meth:`curvature` and
@@ -96,12 +97,25 @@ class Transform(abc.ABC):
     the simulators and the batch solver call only these methods.
     """
 
-    band = None
+    corridor = None
+
+    @property
+    def band(self):
+        """Deprecated name of :attr:`corridor` (ctrlbounds 0.1)."""
+        warnings.warn("Transform.band is deprecated since ctrlbounds 0.2; use Transform.corridor",
+                      DeprecationWarning, stacklevel=2)
+        return self.corridor
+
+    @band.setter
+    def band(self, value):
+        warnings.warn("Transform.band is deprecated since ctrlbounds 0.2; set Transform.corridor",
+                      DeprecationWarning, stacklevel=2)
+        self.corridor = value
 
     @property
     def v(self):
         """Number of channels."""
-        return self.band.v
+        return self.corridor.v
 
     @abc.abstractmethod
     def phi(self, eps, t):
@@ -129,7 +143,7 @@ class Transform(abc.ABC):
 
     def margin(self, eps, t):
         """Distance of ``Phi(eps, t)`` to the nearer bound, per channel."""
-        return self.band.margin(self.phi(eps, t), t)
+        return self.corridor.margin(self.phi(eps, t), t)
 
     def eps_at_margin(self, margin, t):
         """eps at which the output is `margin` widths from each bound.
@@ -175,8 +189,8 @@ class Transform(abc.ABC):
         [-32.236191, 32.236191]
         """
         margin = as_margin(margin)
-        width = self.band.width(t)
-        centre = self.inverse(self.band.lower(t) + 0.5 * width, t)
+        width = self.corridor.width(t)
+        centre = self.inverse(self.corridor.lower(t) + 0.5 * width, t)
         centre = np.where(np.isfinite(centre), centre, 0.0)
 
         def margin_of(eps):

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validation import as_positive, reject_unknown_kwargs
+from .._validation import as_positive
 from .base import Transform
 
 __all__ = ["ConditionsReport", "check_conditions"]
@@ -78,7 +78,7 @@ class ConditionsReport:
         return "\n".join(rows)
 
 
-def check_conditions(phi, t, eps=None, **kwargs):
+def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
     """Check conditions (a)-(d) of section 3 and ``dPhi/deps > 0`` on a grid.
 
     Parameters
@@ -101,9 +101,8 @@ def check_conditions(phi, t, eps=None, **kwargs):
     -------
     ConditionsReport
     """
-    dt_bound = as_positive("dt_bound", kwargs.pop("dt_bound", 1e6))
-    rtol = as_positive("rtol", kwargs.pop("rtol", 1e-5))
-    reject_unknown_kwargs("check_conditions", kwargs)
+    dt_bound = as_positive("dt_bound", dt_bound)
+    rtol = as_positive("rtol", rtol)
     if not isinstance(phi, Transform):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
     t = np.asarray(t, dtype=float).reshape(-1)
@@ -149,7 +148,7 @@ class _Mesh:
         self.eps = np.broadcast_to(self.E, (phi.v, self.E.size))
         with np.errstate(all="ignore"):
             self.y = phi.phi(self.eps, self.T)
-            self.lo, self.up = phi.band.lower(self.T), phi.band.upper(self.T)
+            self.lo, self.up = phi.corridor.lower(self.T), phi.corridor.upper(self.T)
             self.d_eps = phi.deps(self.eps, self.T)
             self.d_t = phi.dt(self.eps, self.T)
             # The transform's own margin (exact for EpsTransform): far out, the float y

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import reject_unknown_kwargs
 from ..corridors.corridor import Corridor
 from .base import Transform, as_margin
 from .sigmoids import as_sigmoid
@@ -44,14 +43,14 @@ class EpsTransform(Transform):
     difference), see :meth:`inverse`.
     """
 
-    def __init__(self, band, sigmoid):
-        if not isinstance(band, Corridor):
-            raise TypeError(f"band must be a ctrlbounds.Corridor, got {type(band).__name__}")
-        self.band = band
+    def __init__(self, corridor, sigmoid):
+        if not isinstance(corridor, Corridor):
+            raise TypeError(f"corridor must be a ctrlbounds.Corridor, got {type(corridor).__name__}")
+        self.corridor = corridor
         self.sigmoid = as_sigmoid(sigmoid)
 
     def _bounds(self, t):
-        return self.band.lower(t), self.band.upper(t)
+        return self.corridor.lower(t), self.corridor.upper(t)
 
     def phi(self, eps, t):
         """``y = Phi(eps, t)``, eq. (2_2); strictly inside the corridor (condition (a))."""
@@ -63,7 +62,7 @@ class EpsTransform(Transform):
     def distances(self, eps, t):
         """Exact ``(Phi - lower, upper - Phi)`` for `eps` (both > 0)."""
         eps = self._as_channels("eps", eps, t)
-        width = self.band.width(t)
+        width = self.corridor.width(t)
         return width * self.sigmoid.s(eps), width * self.sigmoid.sc(eps)
 
     def margin(self, eps, t):
@@ -127,22 +126,22 @@ class EpsTransform(Transform):
     def deps(self, eps, t):
         """Diagonal of ``dPhi/deps = (upper - lower) s'(eps) > 0`` (condition (c))."""
         eps = self._as_channels("eps", eps, t)
-        return self.band.width(t) * self.sigmoid.ds(eps)
+        return self.corridor.width(t) * self.sigmoid.ds(eps)
 
     def dt(self, eps, t):
         """``dPhi/dt = dlower (1 - s) + dupper s`` (condition (d))."""
         eps = self._as_channels("eps", eps, t)
-        return self.band.dlower(t) * self.sigmoid.sc(eps) + self.band.dupper(t) * self.sigmoid.s(eps)
+        return self.corridor.dlower(t) * self.sigmoid.sc(eps) + self.corridor.dupper(t) * self.sigmoid.s(eps)
 
     def evaluate(self, eps, t):
         """``(Phi, dPhi/deps, dPhi/dt)`` sharing one evaluation of bounds and sigmoid."""
         if not (isinstance(eps, np.ndarray) and eps.shape == (self.v,) + np.shape(t)):
             eps = self._as_channels("eps", eps, t)
-        return self.evaluate_on(eps, self.band.evaluate(t))
+        return self.evaluate_on(eps, self.corridor.evaluate(t))
 
     def time_data(self, t):
         """The bounds ``(lower, upper, dlower, dupper)`` at `t`."""
-        return self.band.evaluate(t)
+        return self.corridor.evaluate(t)
 
     def curvature(self, eps, t, data=None):
         """Closed form of :meth:`Transform.curvature`.
@@ -154,7 +153,7 @@ class EpsTransform(Transform):
         (:meth:`Sigmoid.log_slope`).  `data` are the bounds at `t`
         (:meth:`time_data`), evaluated here when not given.
         """
-        lo, up, dlo, dup = self.band.evaluate(t) if data is None else data
+        lo, up, dlo, dup = self.corridor.evaluate(t) if data is None else data
         return (dup - dlo) / (up - lo), self.sigmoid.log_slope(eps)
 
     def output_and_margin(self, eps, t):
@@ -166,7 +165,7 @@ class EpsTransform(Transform):
         and the margin share one evaluation of the sigmoid: the margin is
         ``min(width s, width (1 - s))``, eq. (2_2), as :meth:`margin`.
         """
-        lo, up = self.band.lower(t), self.band.upper(t)                  # (v, M)
+        lo, up = self.corridor.lower(t), self.corridor.upper(t)                  # (v, M)
         width = up - lo
         below, above = width * self.sigmoid.s(eps), width * self.sigmoid.sc(eps)
         return np.where(eps >= 0, up - above, lo + below), np.minimum(below, above)
@@ -176,12 +175,12 @@ class EpsTransform(Transform):
 
         Lets a caller that evaluates many `eps` at the same times (a batch
         solver's Newton iterations) evaluate the bounds once, with
-        ``band.evaluate(t)``.  `eps` must be an array of the bounds' shape
+        ``corridor.evaluate(t)``.  `eps` must be an array of the bounds' shape
         (only the shapes are checked: this is a hot path).  Eq. (2_2) and its
         derivatives (class notes).
         """
         if len(bounds) != 4:
-            raise ValueError("bounds must be (lower, upper, dlower, dupper) from band.evaluate(t), "
+            raise ValueError("bounds must be (lower, upper, dlower, dupper) from corridor.evaluate(t), "
                              f"got {len(bounds)} arrays")
         lo, up, dlo, dup = bounds
         if np.shape(eps) != np.shape(lo):
@@ -199,7 +198,7 @@ class EpsTransform(Transform):
         the compiled bounds and the sigmoid's scalar jet: the simulator's
         right-hand side calls it at every step.
         """
-        lower, upper = (b.compile() for b in self.band.bounds)
+        lower, upper = (b.compile() for b in self.corridor.bounds)
         jet, v = self.sigmoid.scalar_jet, self.v
         empty = np.empty
 
@@ -223,15 +222,15 @@ class EpsTransform(Transform):
         return evaluate
 
     def __repr__(self):
-        return f"eps_transform({self.band!r}, sigmoid={self.sigmoid.name!r})"
+        return f"eps_transform({self.corridor!r}, sigmoid={self.sigmoid.name!r})"
 
 
-def eps_transform(band, sigmoid="logistic", **kwargs):
+def eps_transform(corridor, sigmoid="logistic"):
     """Coordinate change ``y = Phi(eps, t)`` mapping R^v onto a corridor, eq. (2_2).
 
     Parameters
     ----------
-    band : Corridor
+    corridor : Corridor
         The corridor (2_20).
     sigmoid : {"logistic", "rational", "exponential"} or Sigmoid
         ``"rational"`` is Example 1, ``"logistic"`` Examples 2 and 3,
@@ -250,5 +249,4 @@ def eps_transform(band, sigmoid="logistic", **kwargs):
     >>> float(phi.phi(0.0, 0.0)[0]), round(float(phi.inverse(0.5, 0.0)[0]), 12)  # ln(1.5/0.5)
     (0.0, 1.098612288668)
     """
-    reject_unknown_kwargs("eps_transform", kwargs)
-    return EpsTransform(band, sigmoid)
+    return EpsTransform(corridor, sigmoid)
