@@ -24,11 +24,13 @@ keeps its own step size; all active cases attempt one step per lockstep
 iteration, and the Newton iterations of a step run until every case of it
 has converged or failed.
 
-Everything around the steps is shared with
-:func:`ctrlbounds.integrators.batch_rk.solve_batch` (argument checks,
-initial step selection, breakpoints, event location on the dense output,
-per-case failures, the :class:`~ctrlbounds.integrators.batch_rk.BatchSolution`
-result), so :func:`solve_batch_radau` is a drop-in replacement for it.
+Everything around the steps is the shared driver of
+:mod:`ctrlbounds.integrators.batch_driver` (argument checks, initial step
+selection, breakpoints, event location on the dense output, per-case
+failures, the :class:`~ctrlbounds.integrators.batch_driver.BatchSolution`
+result), as for :func:`ctrlbounds.integrators.batch_rk.solve_batch`, so
+:func:`solve_batch_radau` is a drop-in replacement for it: both take the
+same arguments, plus ``jac`` and ``stages`` here.
 
 Examples
 --------
@@ -55,7 +57,7 @@ from typing import Callable, Optional
 import numpy as np
 from numpy.polynomial import legendre
 
-from . import batch_rk as _rk
+from . import batch_driver as _driver
 
 __all__ = ["RadauTableau", "radau_tableau", "solve_batch_radau"]
 
@@ -145,7 +147,7 @@ def radau_tableau(stages):
 
 # -- state -------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class _Problem(_rk._Problem):
+class _Problem(_driver.Problem):
     """The validated inputs of ``solve_batch`` plus the Jacobian and the method."""
 
     jac: Optional[Callable] = None
@@ -153,8 +155,8 @@ class _Problem(_rk._Problem):
     newton_tol: float = 0.0
 
 
-class _State(_rk._State):
-    """The per-case arrays of :mod:`batch_rk` plus Radau's."""
+class _State(_driver.State):
+    """The per-case arrays of :mod:`.batch_driver` plus Radau's."""
 
     def __init__(self, problem, y0):
         super().__init__(problem, y0)
@@ -218,7 +220,7 @@ def _point_values(problem, state, cases):
     if only_f.size:
         t = np.minimum(state.t[only_f], problem.limits[state.seg[only_f]])
         with np.errstate(all="ignore"):
-            state.f[only_f] = _rk._call_rhs(problem, state, only_f, t, state.y[only_f])
+            state.f[only_f] = _driver.call_rhs(problem, state, only_f, t, state.y[only_f])
         state.f_fresh[only_f] = True
     if need.size:
         _point_jacobians(problem, state, need)
@@ -231,7 +233,7 @@ def _point_jacobians(problem, state, cases):
     t = np.minimum(t, problem.limits[state.seg[cases]])
     with np.errstate(all="ignore"):
         if problem.jac is not None:
-            state.f[cases] = _rk._call_rhs(problem, state, cases, t, y)
+            state.f[cases] = _driver.call_rhs(problem, state, cases, t, y)
             jac = np.asarray(problem.jac(t, y, cases), dtype=float)
             if jac.shape != (n, d, d):
                 raise ValueError(f"jac(t, x, cases) must return an array of shape {(n, d, d)} "
@@ -240,7 +242,7 @@ def _point_jacobians(problem, state, cases):
             step = np.sqrt(_UROUND) * np.maximum(1.0, np.abs(y))
             points = np.repeat(y[None], d + 1, axis=0)
             points[1 + np.arange(d), :, np.arange(d)] += step.T
-            values = _rk._call_rhs(problem, state, np.tile(cases, d + 1), np.tile(t, d + 1),
+            values = _driver.call_rhs(problem, state, np.tile(cases, d + 1), np.tile(t, d + 1),
                                    points.reshape(-1, d)).reshape(d + 1, n, d)
             state.f[cases] = values[0]
             jac = ((values[1:] - values[0]) / step.T[:, :, None]).transpose(1, 2, 0)
@@ -389,7 +391,7 @@ def _newton(problem, state, cases, h, Z0, scale, inv_real, inv_cplx):
             F = stages((y[r, None, :] + Z[r]).reshape(-1, d), rows).reshape(m, s, d)
             finite = np.all(np.isfinite(F.reshape(m, -1)), axis=1)
             dW = _solve_transformed(tab, inv_real[r], inv_cplx[r], h[r], np.matmul(tab.TI, F), W[r])
-            dW_norm = _rk._rms((dW / scale[r, None, :]).reshape(m, -1))
+            dW_norm = _driver.rms((dW / scale[r, None, :]).reshape(m, -1))
             rate_k = dW_norm / norm_old[r]
             diverging = (rate_k >= 1) | (rate_k ** (maxiter - k) / (1 - rate_k) * dW_norm > tol)
             if k > 0:
@@ -432,7 +434,7 @@ def _predict_factor(h, h_old, error, error_old, exponent):
 def _attempt_steps(problem, state, cases):
     """Let every case in `cases` attempt one Radau step."""
     tab = problem.tableau
-    cases, t_new, h = _rk._step_sizes(problem, state, cases)
+    cases, t_new, h = _driver.step_sizes(problem, state, cases)
     if cases.size == 0:
         return
     proposed = np.minimum(state.h_abs[cases], problem.max_step)  # before the cut at segment ends
@@ -449,13 +451,13 @@ def _attempt_steps(problem, state, cases):
         ZE = np.einsum("s,nsd->nd", tab.E, Z) / h[:, None]
         error = np.einsum("nij,nj->ni", inv_real, f0 + ZE)
         scale = problem.atol + np.maximum(np.abs(y), np.abs(y_new)) * problem.rtol
-        error_norm = _rk._rms(error / scale)
+        error_norm = _driver.rms(error / scale)
         again = np.flatnonzero(converged & state.rejected[cases] & (error_norm > 1))
         if again.size:
             c = cases[again]
-            f_err = _rk._call_rhs(problem, state, c, state.t[c], y[again] + error[again])
+            f_err = _driver.call_rhs(problem, state, c, state.t[c], y[again] + error[again])
             second = np.einsum("nij,nj->ni", inv_real[again], f_err + ZE[again])
-            error_norm[again] = _rk._rms(second / scale[again])
+            error_norm[again] = _driver.rms(second / scale[again])
         safety = 0.9 * (2 * tab.newton_maxiter + 1) / (2 * tab.newton_maxiter + n_iter)
         factor = _predict_factor(h, state.h_old[cases], error_norm, state.error_old[cases], exponent)
     ok = converged & np.isfinite(error_norm) & (error_norm <= 1) & np.all(np.isfinite(y_new), axis=1)
@@ -482,24 +484,14 @@ def _attempt_steps(problem, state, cases):
 def _accept(problem, state, cases, t_new, h, y_new, Q):
     """Advance the cases whose step was accepted."""
     interp = _Interpolant(state.t[cases], h, state.y[cases], Q)
-    t_stop = t_new
-    if problem.event is not None:
-        t_stop = _rk._handle_events(problem, state, cases, interp, t_new, y_new)
-    _rk._write_outputs(problem, state, cases, interp, t_stop)
+    _driver.record_step(problem, state, cases, interp, t_new, y_new)
     state.Q[cases], state.t_sol[cases], state.h_sol[cases] = Q, state.t[cases], h
     state.y_sol[cases] = state.y[cases]
     state.has_sol[cases] = True
     state.t[cases], state.y[cases] = t_new, y_new
     state.f_fresh[cases] = False
     state.jac_current[cases] = False
-    running = state.active[cases]
-    at_end = running & (t_new == problem.bounds[state.seg[cases]])
-    last = state.seg[cases] == problem.bounds.size - 1
-    done = at_end & last
-    state.stop(cases[done], _rk._FINISHED, t_new[done], _rk._MESSAGES[_rk._FINISHED])
-    restart = cases[at_end & ~last]
-    state.seg[restart] += 1
-    state.need_start[restart] = True
+    _driver.end_segments(problem, state, cases, t_new)
 
 
 def _restart(problem, state, cases):
@@ -515,12 +507,12 @@ def _restart(problem, state, cases):
     fresh_start = state.h_abs[cases] == 0
     first, later = cases[fresh_start], cases[~fresh_start]
     if first.size:
-        _rk._start_segments(problem, state, first)
+        _driver.start_segments(problem, state, first)
     if later.size:
         state.rejected[later] = False
         state.need_start[later] = False
         if problem.event is not None:
-            state.g[later] = _rk._event_values(problem, state, later, state.t[later],
+            state.g[later] = _driver.event_values(problem, state, later, state.t[later],
                                                state.y[later])
     state.f_fresh[cases] = False
     state.jac_current[cases] = False
@@ -607,10 +599,10 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
         raise TypeError(f"jac must be callable or None, got {jac!r}")
     if stages not in (3, 5, 7):
         raise ValueError(f"stages must be 3, 5 or 7, got {stages!r}")
-    problem, y0 = _rk._validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event,
+    problem, y0 = _driver.validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event,
                                 max_step, first_step)
     rtol_min = float(np.min(problem.rtol))
     problem = _Problem(**{f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)},
                        jac=jac, tableau=radau_tableau(stages),
                        newton_tol=max(10 * _UROUND / rtol_min, _NEWTON_KAPPA))
-    return _rk._drive(problem, _State(problem, y0), _restart, _attempt_steps, callback)
+    return _driver.drive(problem, _State(problem, y0), _restart, _attempt_steps, callback)

@@ -1,7 +1,8 @@
 """Simulation: disturbance signals, the fused eps-coordinate simulator, responses."""
 
 from ..integrators.batch_radau import solve_batch_radau
-from ..integrators.batch_rk import BatchSolution, solve_batch
+from ..integrators.batch_driver import BatchSolution
+from ..integrators.batch_rk import solve_batch
 from .response import CorridorExit, CorridorResponse
 from .signals import (
     Constant,  # former name of ConstantSignal, kept importable (not in __all__)
