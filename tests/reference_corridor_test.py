@@ -178,8 +178,11 @@ def test_sampled_reference_is_c1_between_its_breakpoints(kinks, offset, seed):
         np.testing.assert_allclose(corridor.dlower(t), fd, rtol=1e-6, atol=1e-9 * max(1.0, offset) / h)
     # the bounds are continuous at the breakpoints; the derivative there is one of the sides
     for k in cuts:
-        np.testing.assert_allclose(corridor.upper(k - 1e-9), corridor.upper(k + 1e-9), atol=1e-8 + 1e-15 * offset)
         sides = np.concatenate((corridor.dupper(k - 1e-6), corridor.dupper(k + 1e-6)))
+        # within 2e-9 of each other the values differ by the slope times 2e-9 (a jump: O(1))
+        slope_room = 2e-9 * 1.01 * np.max(np.abs(sides))
+        np.testing.assert_allclose(corridor.upper(k - 1e-9), corridor.upper(k + 1e-9),
+                                   rtol=0, atol=slope_room + 1e-12 + 1e-15 * offset)
         assert np.any(np.isclose(corridor.dupper(k)[0], sides, rtol=1e-9, atol=1e-9))
 
 

@@ -224,6 +224,8 @@ class EpsLoop(_Layout):
 
         `disturbance` is a callable ``f(t) -> (l,)`` (a signal's ``on_segment``).
         """
+        if self.linear and self._law is not None:
+            return self._law_rhs(disturbance)
         p, v, q, size = self.p, self.v, self.q, self.size
         e0, e1 = p, p + v
         evaluate = self.evaluate
@@ -262,6 +264,60 @@ class EpsLoop(_Layout):
                 out[e1:] = xi_dot
             if not _finite_sum(out[e0:e1], xi_dot):
                 check(t, w, x, u, dx, xi_dot)
+            return out
+
+        return rhs
+
+    def law_map(self):
+        """``S`` with ``[x; u; xi'] = S [w; y]``: a linear output with a :class:`LinearLaw`.
+
+        ``x = Wz z + Wy y`` (exact coordinates) and the law of (2_6), (4_2)
+        or (6_5) ``u = De eps + Dx x + Dy y + Cc xi``, ``xi' = Ac xi + Bc eps``
+        in one matrix, so that the loop costs one product before the plant's
+        update function.
+        """
+        law, n, m, p, v, size = self._law, self.n, self.plant.m, self.p, self.v, self.size
+        z, e, c, y = slice(0, p), slice(p, p + v), slice(p + v, size), slice(size, size + v)
+        S = np.zeros((n + m + self.q, size + v))
+        S[:n, z], S[:n, y] = self.Wz, self.Wy
+        U = S[n:n + m]
+        U[:, e] = law.De
+        if law.Dx is not None:
+            U[:, z] += law.Dx @ self.Wz
+            U[:, y] += law.Dx @ self.Wy
+        if law.Dy is not None:
+            U[:, y] += law.Dy
+        if law.Cc is not None:
+            U[:, c] = law.Cc
+        if law.Ac is not None:
+            S[n + m:, c], S[n + m:, e] = law.Ac, law.Bc
+        return S
+
+    def _law_rhs(self, disturbance):
+        """:meth:`make_rhs` for a linear output and a linear law: one product, then the plant."""
+        p, q, size, n = self.p, self.q, self.size, self.n
+        e0, e1, nm = p, p + self.v, n + self.plant.m
+        evaluate, S, M = self.evaluate, self.law_map(), self._M
+        update, pack = self.plant.update, self.plant.pack
+        has_f, no_f = self.plant.l > 0, np.zeros(0)
+        empty, concatenate = np.empty, np.concatenate
+        check = self._diagnose
+        eps_rate = eps_rate_function(self.v)
+
+        def rhs(t, w):
+            eps = w[e0:e1]
+            y, d_eps, d_t = evaluate(eps, t)
+            X = S @ concatenate((w, y))                                # x, u, xi'
+            x = X[:n]
+            dx = update(t, x, pack(X[n:nm], disturbance(t) if has_f else no_f))
+            Mdx = M @ dx                                               # z', C x'
+            out = empty(size)
+            out[:p] = Mdx[:p]
+            out[e0:e1] = eps_rate(Mdx[p:] - d_t, d_eps)                # (2_3)
+            if q:
+                out[e1:] = X[nm:]
+            if not _finite_sum(out[e0:]):
+                check(t, w, x, X[n:nm], dx, X[nm:])
             return out
 
         return rhs

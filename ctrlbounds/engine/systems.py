@@ -95,37 +95,34 @@ def _as_iosystem(system, role):
 
 
 def _caller(system, params, role):
-    """``(rhs(t, x, inputs), out(t, x, inputs))`` of `system` with its `params`, called directly.
+    """``(rhs, out, args)``: `system`'s functions, called as ``rhs(t, x, inputs, *args)``.
 
-    A plain ``ct.nlsys`` gets its own ``updfcn``/``outfcn`` with the merged
-    parameters (no copy per call); an interconnected system its ``_rhs`` and
-    ``_out`` after one ``_update_params`` (python-control's own fast path,
-    the one ``input_output_response`` uses).
+    A plain ``ct.nlsys`` gives its own ``updfcn``/``outfcn`` with ``args =
+    (params,)``, the merged parameters (no copy and no wrapper per call); an
+    interconnected system its ``_rhs`` and ``_out`` after one
+    ``_update_params`` (python-control's own fast path, the one
+    ``input_output_response`` uses), with ``args = ()``.
     """
     merged = dict(system.params)
     merged.update(params or {})
     if type(system) is ct.NonlinearIOSystem:
-        upd, outf = system.updfcn, system.outfcn
-
-        def rhs(t, x, inputs):
-            return upd(t, x, inputs, merged)
-
-        def out(t, x, inputs):
-            return outf(t, x, inputs, merged)
-
-        return rhs, out
+        return system.updfcn, system.outfcn, (merged,)
     system._update_params(merged)
-    return system._rhs, system._out
+    return system._rhs, system._out, ()
 
 
-def _guarded(func, role, name, what, size):
-    """`func(t, x, inputs)` returning a float ``(size,)`` array, or a :class:`BlockError`."""
+def _guarded(func, args, role, name, what, size):
+    """``call(t, x, inputs)``: ``func(t, x, inputs, *args)`` as a float ``(size,)`` array.
+
+    Anything else (an exception, a wrong size, complex values) is a
+    :class:`BlockError` naming the block, the time and the state.
+    """
 
     ndarray, float64, shape = np.ndarray, np.dtype(float), (size,)
 
     def call(t, x, inputs):
         try:
-            value = func(t, x, inputs)
+            value = func(t, x, inputs, *args)
         except BlockError:
             raise
         except Exception as exc:  # noqa: BLE001 - re-raised with the block, time and state
@@ -172,7 +169,12 @@ class PlantDynamics:
         ``y = C x`` when the output is linear in the state; None for a
         nonlinear output ``y = h(t, x)``.
     rhs : callable
-        ``rhs(t, x, u, f) -> (n,)``.
+        ``rhs(t, x, u, f) -> (n,)``, that is ``update(t, x, pack(u, f))``.
+    update : callable
+        ``update(t, x, inputs) -> (n,)`` on the system's own input vector
+        (checked: a bad value is a :class:`BlockError`).
+    pack : callable
+        ``pack(u, f)``: the system's input vector.
     outputs : callable
         ``outputs(t, x, f) -> (noutputs,)``: every output of the plant (``u``
         does not enter any output the engine reads).
@@ -194,6 +196,8 @@ class PlantDynamics:
     model: Optional[PlantModel]
     C: Optional[np.ndarray]
     rhs: Callable
+    update: Callable
+    pack: Callable
     outputs: Callable
     y_index: np.ndarray
     output_labels: tuple
@@ -346,9 +350,9 @@ def plant_dynamics(plant, *, params=None, output=None):
     if model is None and isinstance(system, ct.StateSpace):
         model = _statespace_model(system, u_pos, f_pos, y_pos)
     pack = _packer(u_pos, f_pos)
-    raw_rhs, raw_out = _caller(system, params, "plant")
-    upd = _guarded(raw_rhs, "plant", name, "update function", n)
-    outf = _guarded(raw_out, "plant", name, "output function", system.noutputs)
+    raw_rhs, raw_out, args = _caller(system, params, "plant")
+    upd = _guarded(raw_rhs, args, "plant", name, "update function", n)
+    outf = _guarded(raw_out, args, "plant", name, "output function", system.noutputs)
     output_matrix, feedthrough = probe_outputs(outf, n, system.ninputs,
                                                np.random.default_rng(_PROBE_SEED))
     fed = feedthrough[y_pos]
@@ -374,6 +378,7 @@ def plant_dynamics(plant, *, params=None, output=None):
         return outf(t, x, pack(zeros_u, f))
 
     return PlantDynamics(system=system, n=n, m=m, l=l, v=v, model=model, C=C, rhs=rhs,
+                         update=upd, pack=pack,
                          outputs=outputs, y_index=y_pos,
                          output_labels=tuple(system.output_labels),
                          output_matrix=output_matrix, feedthrough=feedthrough)
@@ -523,9 +528,9 @@ def controller_dynamics(ctrl, plant, *, params=None):
     if law is None:
         law = _linear_law_of(system, sources, plant, u_pos)
     q = system.nstates
-    raw_rhs, raw_out = _caller(system, params, "controller")
-    upd = _guarded(raw_rhs, "controller", name, "update function", q)
-    outf = _guarded(raw_out, "controller", name, "output function", system.noutputs)
+    raw_rhs, raw_out, args = _caller(system, params, "controller")
+    upd = _guarded(raw_rhs, args, "controller", name, "update function", q)
+    outf = _guarded(raw_out, args, "controller", name, "output function", system.noutputs)
     if np.array_equal(u_pos, np.arange(u_pos.size)) and u_pos.size == system.noutputs:
         output = outf
     else:
