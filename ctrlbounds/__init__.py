@@ -6,10 +6,11 @@ change of coordinates ``y = Phi(eps, t)`` maps the corridor (2_20) onto all
 of R^v, so that any controller keeping ``eps`` bounded keeps ``y`` strictly
 inside.
 
-Layers (lower ones never import higher ones):
+Layers (lower ones never import higher ones; ``tests/layout_test.py`` checks it):
 
 - :mod:`ctrlbounds.corridors` -- corridors and C1 bounds (section 3);
 - :mod:`ctrlbounds.transforms` -- the coordinate changes and conditions (a)-(d);
+- :mod:`ctrlbounds.models` -- plain data: the plant's matrices and the linear law;
 - :mod:`ctrlbounds.blocks` -- plants, the eps-transform and the controllers of
   Theorems 2, 3 and 4 as python-control IO systems;
 - :mod:`ctrlbounds.engine` -- the closed loop in eps-coordinates for any plant

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ctrlbounds import lmi
-from ctrlbounds.blocks.models import PlantModel
+from ctrlbounds.models.plant import PlantModel
 from ctrlbounds.lmi import solve as lmi_solve
 
 # ---------------------------------------------------------------- LMI_Th02

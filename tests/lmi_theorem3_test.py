@@ -20,7 +20,7 @@ import pytest
 
 import ctrlbounds as cb
 from ctrlbounds import lmi
-from ctrlbounds.blocks.models import PlantModel
+from ctrlbounds.models.plant import PlantModel
 
 # ------------------------------------------------------------------ plants
 

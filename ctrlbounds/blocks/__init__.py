@@ -5,8 +5,6 @@ They are composed into a closed loop by :func:`ctrlbounds.closed_loop`
 """
 
 from .controllers import output_feedback, state_feedback
-from .laws import LinearLaw
-from .models import PlantModel
 from .plants import linear_plant, plant_model, sector_plant
 from .relative_degree import relative_degree_feedback
 from .transform_block import transform_system
@@ -14,8 +12,6 @@ from .transform_block import transform_system
 __all__ = [
     "output_feedback",
     "state_feedback",
-    "LinearLaw",
-    "PlantModel",
     "linear_plant",
     "plant_model",
     "sector_plant",

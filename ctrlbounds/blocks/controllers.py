@@ -13,7 +13,7 @@ import control as ct
 import numpy as np
 
 from .._validation import as_finite_scalar, as_matrix
-from .laws import LinearLaw
+from ..models.law import LinearLaw
 
 __all__ = ["state_feedback", "output_feedback"]
 
@@ -62,7 +62,7 @@ def state_feedback(A, B, L, K, *, name="ctrl"):
     -------
     control.NonlinearIOSystem
         Inputs ``x[0..n-1], eps[0..v-1]``; outputs ``u[0..m-1]``; attribute
-        ``law`` (:class:`~ctrlbounds.blocks.laws.LinearLaw`).
+        ``law`` (:class:`~ctrlbounds.models.law.LinearLaw`).
 
     Raises
     ------

@@ -7,7 +7,7 @@ Both return a ``control.NonlinearIOSystem`` with inputs ``u[i]``, ``f[j]``,
 states ``x[i]`` and outputs ``y[k]`` (and, for :func:`linear_plant`, the
 measured state as outputs ``x[i]``: Theorem 2 feeds it back).  The validated
 matrices are attached as ``plant.model`` (a
-:class:`~ctrlbounds.blocks.models.PlantModel`); the fused simulator and the
+:class:`~ctrlbounds.models.plant.PlantModel`); the fused simulator and the
 certificates read them there.
 """
 
@@ -16,7 +16,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .models import PlantModel
+from ..models.plant import PlantModel
 
 __all__ = ["linear_plant", "sector_plant", "plant_model"]
 

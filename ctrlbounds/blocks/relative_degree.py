@@ -14,7 +14,7 @@ import numpy as np
 import scipy.linalg
 
 from .._validation import as_positive
-from .laws import LinearLaw
+from ..models.law import LinearLaw
 
 __all__ = ["relative_degree_feedback", "nominal_polynomials", "filter_polynomial"]
 

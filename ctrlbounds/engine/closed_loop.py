@@ -16,8 +16,8 @@ from typing import Any, Optional
 
 import control as ct
 
-from ..blocks.laws import LinearLaw
-from ..blocks.models import PlantModel
+from ..models.law import LinearLaw
+from ..models.plant import PlantModel
 from ..blocks.transform_block import transform_system
 from ..transforms.base import Transform
 from .loop import EpsLoop, FusedLoop

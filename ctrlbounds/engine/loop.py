@@ -35,8 +35,8 @@ the *drift* reported by the response; the corridor verdict is taken on
 
 :class:`EpsLoop` is this system for any blocks (their functions called
 directly); :class:`FusedLoop` the same equations for ctrlbounds' matrix
-blocks (a :class:`~ctrlbounds.blocks.models.PlantModel` and a
-:class:`~ctrlbounds.blocks.laws.LinearLaw`), precomputed into one matrix
+blocks (a :class:`~ctrlbounds.models.plant.PlantModel` and a
+:class:`~ctrlbounds.models.law.LinearLaw`), precomputed into one matrix
 product; tests check that the two agree.
 """
 

@@ -14,8 +14,8 @@ construction, into what the eps-coordinate engine (:mod:`.loop`) calls:
   with ``v`` the controller's inputs (plant outputs by label, ``eps[k]``).
 
 Linear systems (``ct.ss``, ``ct.tf``, and user systems whose matrices are
-recovered exactly) become a :class:`~ctrlbounds.blocks.models.PlantModel` or
-a :class:`~ctrlbounds.blocks.laws.LinearLaw`, the data of the matrix fast
+recovered exactly) become a :class:`~ctrlbounds.models.plant.PlantModel` or
+a :class:`~ctrlbounds.models.law.LinearLaw`, the data of the matrix fast
 path (:class:`~ctrlbounds.engine.loop.FusedLoop`) and of the batched sweeps.
 Everything else is called directly (its ``updfcn``/``outfcn`` with its
 ``params``), never through ``ct.input_output_response``.
@@ -29,8 +29,8 @@ from typing import Any, Callable, Optional
 import control as ct
 import numpy as np
 
-from ..blocks.laws import LinearLaw
-from ..blocks.models import PlantModel
+from ..models.law import LinearLaw
+from ..models.plant import PlantModel
 
 __all__ = [
     "BlockError",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_matrix, as_positive
-from ..blocks.models import PlantModel
+from ..models.plant import PlantModel
 
 CONVENTIONS = ("(2_8)", "(5_3)")
 

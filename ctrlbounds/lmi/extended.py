@@ -116,7 +116,7 @@ def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)"):
     --------
     A one-state plant with ``T2 = a + LBK1`` makes ``A_e`` triangular:
 
-    >>> from ctrlbounds.blocks.models import PlantModel
+    >>> from ctrlbounds.models.plant import PlantModel
     >>> from ctrlbounds.lmi import extended_matrices
     >>> pm = PlantModel(A=[[-1.0]], B=[[1.0]], L=[[1.0]], D=None)
     >>> ext = extended_matrices(pm, 0.0, -1.0, 0.0, -1.0, [2.0])

@@ -382,7 +382,7 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
 
     Examples
     --------
-    >>> from ctrlbounds.blocks.models import PlantModel
+    >>> from ctrlbounds.models.plant import PlantModel
     >>> from ctrlbounds import lmi
     >>> pm = PlantModel(A=[[-1.0]], B=[[1.0]], L=[[1.0]], D=None)
     >>> lmi.theorem3(pm, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1).feasible

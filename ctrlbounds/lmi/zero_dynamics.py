@@ -106,7 +106,7 @@ def zero_dynamics_gain(plant, *, T=None, rate=1.0):
     --------
     Example 5, eq. (2_10):
 
-    >>> from ctrlbounds.blocks.models import PlantModel
+    >>> from ctrlbounds.models.plant import PlantModel
     >>> from ctrlbounds.lmi import zero_dynamics_gain
     >>> ex5 = PlantModel(A=[[0, 1], [1, 2]], B=[[0], [1]], L=[[1, 2]], D=[[1], [1]])
     >>> zd = zero_dynamics_gain(ex5)

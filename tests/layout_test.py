@@ -1,0 +1,103 @@
+"""The package's layering: no room imports a higher one, and the math stays free of python-control.
+
+Each sub-package of ``ctrlbounds`` is a room; ``ROOMS`` lists what each may
+import from the others.  Every ``import`` statement of every module is read
+(also those inside functions), so a lazy import that climbs a layer fails
+here too.
+"""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+
+import pytest
+
+PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "ctrlbounds"
+
+#: Room -> the rooms it may import (``_validation`` is open to all).
+ROOMS = {
+    "corridors": set(),
+    "transforms": {"corridors"},
+    "models": set(),
+    "integrators": set(),
+    "lmi": {"models", "transforms", "corridors"},
+    "blocks": {"models", "transforms", "corridors"},
+    "engine": {"blocks", "models", "transforms", "corridors"},
+    "simulation": {"engine", "blocks", "models", "transforms", "corridors", "integrators"},
+    "sweeps": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
+               "integrators", "lmi"},
+    "plotting": {"simulation", "corridors", "transforms"},
+}
+
+#: Rooms that must not import python-control: the mathematics of the paper and the solvers.
+WITHOUT_CONTROL = ("corridors", "transforms", "models", "integrators", "lmi")
+
+
+def _room_of(path):
+    rel = path.relative_to(PACKAGE)
+    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+
+
+def _imports(path, package=PACKAGE):
+    """``(ctrlbounds rooms, top-level packages)`` imported anywhere in the module at `path`."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    depth = len(path.relative_to(package).parts) - 1  # 0 for ctrlbounds/x.py
+    rooms, packages = set(), set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                top, _, rest = alias.name.partition(".")
+                if top == "ctrlbounds" and rest:
+                    rooms.add(rest.split(".")[0])
+                packages.add(top)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                top, _, rest = (node.module or "").partition(".")
+                packages.add(top)
+                if top == "ctrlbounds":
+                    rooms.update([rest.split(".")[0]] if rest else [a.name for a in node.names])
+            elif node.level > depth:  # relative, climbing out of the room
+                if node.module:
+                    rooms.add(node.module.split(".")[0])
+                else:
+                    rooms.update(alias.name for alias in node.names)
+    return rooms, packages
+
+
+def _modules(room):
+    base = PACKAGE / room
+    return sorted(base.rglob("*.py")) if base.is_dir() else [PACKAGE / f"{room}.py"]
+
+
+def test_every_room_is_declared():
+    found = {p.name for p in PACKAGE.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    found |= {p.stem for p in PACKAGE.glob("*.py") if not p.name.startswith("_")}
+    undeclared = found - set(ROOMS) - {"paper", "devtools", "__main__"}
+    assert not undeclared, f"declare the layer of {sorted(undeclared)} in ROOMS"
+
+
+@pytest.mark.parametrize("room", sorted(ROOMS))
+def test_rooms_import_only_lower_rooms(room):
+    allowed = ROOMS[room] | {room, "_validation"}
+    for path in _modules(room):
+        rooms, _ = _imports(path)
+        assert rooms <= allowed, (f"{path.relative_to(PACKAGE)} imports {sorted(rooms - allowed)}, "
+                                  f"above the room {room!r}")
+
+
+@pytest.mark.parametrize("room", WITHOUT_CONTROL)
+def test_the_mathematics_does_not_import_python_control(room):
+    for path in _modules(room):
+        _, packages = _imports(path)
+        assert "control" not in packages, f"{path.relative_to(PACKAGE)} imports python-control"
+
+
+def test_the_checker_sees_a_climbing_import(tmp_path):
+    """A relative import out of the room, even inside a function, is found."""
+    probe = tmp_path / "models" / "probe.py"
+    probe.parent.mkdir()
+    probe.write_text("from . import plant\n\ndef f():\n    from ..engine import loop\n"
+                     "    import control\n")
+    rooms, packages = _imports(probe, package=tmp_path)
+    assert rooms == {"engine"} and "control" in packages
