@@ -52,12 +52,13 @@ from .blocks import (
     state_feedback,
     transform_system,
 )
-from .engine import BlockError, ClosedLoopSpec, closed_loop
+from .engine import BlockError, ClosedLoopSpec, InputLimits, SampledController, closed_loop, sampled
 from .simulation import (
     ConstantSignal,
     CorridorExit,
     CorridorResponse,
     DisturbanceJumpWarning,
+    SaturationSummary,
     SimulationOptions,
     FunctionSignal,
     MapSignal,
@@ -97,6 +98,10 @@ __all__ = [
     "LinearLaw",
     "PlantModel",
     "closed_loop",
+    "sampled",
+    "SampledController",
+    "InputLimits",
+    "SaturationSummary",
     "linear_plant",
     "output_feedback",
     "relative_degree_feedback",

@@ -15,13 +15,16 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 import control as ct
+import numpy as np
 
 from .._validation import reject_unknown_kwargs
 from ..blocks.laws import LinearLaw
 from ..blocks.models import PlantModel
 from ..blocks.transform_block import transform_system
 from ..transforms.base import Transform
+from .actuators import InputLimits, input_limits
 from .loop import EpsLoop, FusedLoop
+from .sampled import SampledController, sampled
 from .systems import ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
 
 __all__ = ["ClosedLoopSpec", "closed_loop"]
@@ -40,6 +43,12 @@ class ClosedLoopSpec:
     controller_dynamics : ControllerDynamics
     output : None, "nonlinear" or ndarray
         The plant's output declaration given to :func:`closed_loop`.
+    limits : InputLimits or None
+        Limits of the plant's inputs (with the anti-windup).
+    sample_period : float or None
+        ``h`` of a sampled controller; None for a continuous-time one.
+    discrete : bool
+        The controller is discrete-time (its dynamics is a next-state map).
     """
 
     transform: Transform
@@ -48,6 +57,14 @@ class ClosedLoopSpec:
     plant_dynamics: PlantDynamics
     controller_dynamics: ControllerDynamics
     output: Any = None
+    limits: Optional[InputLimits] = None
+    sample_period: Optional[float] = None
+    discrete: bool = False
+
+    @property
+    def sampled(self):
+        """True for a sampled-data controller."""
+        return self.sample_period is not None
 
     @property
     def model(self) -> Optional[PlantModel]:
@@ -69,26 +86,43 @@ class ClosedLoopSpec:
         """``"matrix"`` (ctrlbounds' or linear blocks) or ``"functions"`` (user functions called)."""
         return "matrix" if self.fusable else "functions"
 
-    def loop(self, params=None):
+    def loop(self, params=None, *, generic=False):
         """The right-hand side builder: a :class:`FusedLoop` or an :class:`EpsLoop`.
 
         With `params` (python-control's parameters, over the blocks' own),
         the blocks are read again with them and the functions path is used.
+        Input limits, a sampled controller or `generic` (measurement noise)
+        need the :class:`EpsLoop`.
         """
         if params:
             plant = plant_dynamics(self.plant, params=params, output=self.output)
-            ctrl = controller_dynamics(self.controller, plant, params=params)
-            return EpsLoop(plant, self.transform, ctrl)
-        if self.fusable:
+            ctrl = controller_dynamics(self.controller, plant, params=params,
+                                       discrete=self.discrete)
+            return EpsLoop(plant, self.transform, ctrl, limits=self.limits)
+        if self.fusable and not (generic or self.limits is not None or self.sampled):
             return FusedLoop(self)
-        return EpsLoop(self.plant_dynamics, self.transform, self.controller_dynamics)
+        return EpsLoop(self.plant_dynamics, self.transform, self.controller_dynamics,
+                       limits=self.limits)
 
 
 def _labels(prefix, size):
     return [f"{prefix}[{i}]" for i in range(size)]
 
 
-def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
+def _stand_in(ctrl_sys):
+    """A continuous-time system with the signals and states of a discrete controller.
+
+    ``ct.interconnect`` refuses mixed timebases; the closed loop's labels
+    come from this block, the engine calls the controller itself.
+    """
+    q, m = ctrl_sys.nstates, ctrl_sys.noutputs
+    return ct.nlsys(lambda t, x, u, p: np.zeros(q), lambda t, x, u, p: np.zeros(m),
+                    states=list(ctrl_sys.state_labels), inputs=list(ctrl_sys.input_labels),
+                    outputs=list(ctrl_sys.output_labels), name=ctrl_sys.name)
+
+
+def closed_loop(plant, phi, ctrl, name=None, *, output=None, u_limits=None,
+                anti_windup="conditional", tracking_time=None, **kwargs):
     """Closed loop of a plant, the eps-transform and a controller.
 
     Parameters
@@ -102,19 +136,32 @@ def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
         on ``u`` directly (relative degree at least one).
     phi : Transform
         The coordinate change (2_2) of the corridor.
-    ctrl : IO system
+    ctrl : IO system or SampledController
         From :func:`~ctrlbounds.state_feedback`,
         :func:`~ctrlbounds.output_feedback`,
         :func:`~ctrlbounds.relative_degree_feedback`, or the user's own
         (``ct.nlsys``, ``ct.ss``, ``ct.tf``; static or dynamic, nonlinear
         and time-varying allowed) with inputs among ``eps[k]``, ``y[k]``
-        and the plant's other outputs, and outputs ``u[i]``.
+        and the plant's other outputs, and outputs ``u[i]``.  Sampled with
+        a zero-order hold: :func:`~ctrlbounds.sampled` ``(ctrl, h)``, or a
+        discrete-time python-control controller (``dt = h``) as it is.
     name : str, optional
     output : None, "nonlinear" or (v, n) array_like, optional
         The plant's output map: detected when None (linear ``y = C x`` is
         integrated in exact eps-coordinates; otherwise in ``(x, eps)``
         with the drift reported), forced ``"nonlinear"``, or declared
         ``y = C x`` (checked).
+    u_limits : None or (u_min, u_max), optional
+        Limits of the plant's inputs: each side None (unlimited), a
+        number, a vector with one entry per input, a callable ``g(t)`` or
+        a :class:`~ctrlbounds.Bound`; the plant receives
+        ``min(max(u, u_min), u_max)`` (:mod:`ctrlbounds.engine.actuators`).
+    anti_windup : {"conditional", "back-calculation", None}, optional
+        Anti-windup of a controller with states while a limit is active
+        (default conditional integration; see
+        :mod:`ctrlbounds.engine.actuators`).
+    tracking_time : float, optional
+        Tracking time ``T_t > 0`` of ``"back-calculation"``.
 
     Returns
     -------
@@ -153,18 +200,27 @@ def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
     plant_dyn = plant_dynamics(plant, output=output)
     if plant_dyn.v != phi.v:
         raise ValueError(f"the plant has {plant_dyn.v} outputs y but the corridor has {phi.v} channels")
+    if not isinstance(ctrl, SampledController) and isinstance(ctrl, ct.InputOutputSystem) \
+            and not ct.isctime(ctrl, strict=True):
+        ctrl = sampled(ctrl)  # a discrete-time controller: sampled at its own dt
+    period, discrete = None, False
+    if isinstance(ctrl, SampledController):
+        period, discrete, ctrl = ctrl.h, ctrl.discrete, ctrl.controller
     model, law = plant_dyn.model, getattr(ctrl, "law", None)
     if model is not None and law is not None:
         law.check_sizes(model.n, model.m, model.v)
-    ctrl_dyn = controller_dynamics(ctrl, plant_dyn)
+    ctrl_dyn = controller_dynamics(ctrl, plant_dyn, discrete=discrete)
+    limits = input_limits(u_limits, plant_dyn.m, anti_windup=anti_windup,
+                          tracking_time=tracking_time)
     plant_sys, ctrl_sys = plant_dyn.system, ctrl_dyn.system
+    wired = _stand_in(ctrl_sys) if discrete else ctrl_sys
     names = [plant_sys.name, ctrl_sys.name, "transform"]
     if len(set(names)) < 3:
         raise ValueError(f"plant, controller and transform need distinct names, got {names}")
     v, m, l_in = plant_dyn.v, plant_dyn.m, plant_dyn.l
     read = set(ctrl_sys.input_labels)
     clsys = ct.interconnect(
-        [plant_sys, transform_system(phi, name="transform"), ctrl_sys],
+        [plant_sys, transform_system(phi, name="transform"), wired],
         inplist=_labels("f", l_in), inputs=_labels("f", l_in),
         outlist=_labels("y", v) + _labels("u", m) + _labels("eps", v),
         outputs=_labels("y", v) + _labels("u", m) + _labels("eps", v),
@@ -174,5 +230,6 @@ def closed_loop(plant, phi, ctrl, name=None, *, output=None, **kwargs):
     )
     clsys.spec = ClosedLoopSpec(transform=phi, plant=plant_sys, controller=ctrl_sys,
                                 plant_dynamics=plant_dyn, controller_dynamics=ctrl_dyn,
-                                output=output)
+                                output=output, limits=limits, sample_period=period,
+                                discrete=discrete)
     return clsys

@@ -47,6 +47,7 @@ import functools
 import numpy as np
 import scipy.linalg
 
+from .actuators import measured_eps, state_gain_function, wind_guard
 from .systems import BlockError
 
 __all__ = ["EpsLoop", "FusedLoop", "output_coordinates"]
@@ -101,10 +102,14 @@ class EpsLoop(_Layout):
     plant : PlantDynamics
     phi : Transform
     controller : ControllerDynamics
+    limits : InputLimits, optional
+        Limits of the plant's inputs (:mod:`.actuators`): the plant gets
+        ``sat(u)``, the anti-windup acts on the controller's state.
     """
 
-    def __init__(self, plant, phi, controller):
+    def __init__(self, plant, phi, controller, *, limits=None):
         self.plant, self.phi, self.controller = plant, phi, controller
+        self.limits = limits
         self.n, self.v, self.q = plant.n, plant.v, controller.q
         self.linear = plant.linear_output
         if self.linear:
@@ -219,16 +224,88 @@ class EpsLoop(_Layout):
         return np.abs(h - y)
 
     # -- dynamics -----------------------------------------------------------
-    def make_rhs(self, disturbance):
+    def actuated_signals(self, t, w, disturbance, noise=None):
+        """``(x, y, demand, u, eps, xi)``: :meth:`signals` with the controller's demand.
+
+        ``u`` is what the plant received (``sat(demand)``); `noise` is the
+        measurement noise signal or None.
+        """
+        _, eps, xi = self.split(w)
+        y = self.phi.phi(eps, t)
+        x = self.plant_state(w, y)
+        f = disturbance.sample(t) if self.plant.l else np.zeros((0, t.size))
+        n = noise.sample(t) if noise is not None else None
+        m = self.plant.m
+        demand, applied = np.empty((m, t.size)), np.empty((m, t.size))
+        for j in range(t.size):
+            tj = float(t[j])
+            control = self.actuated_control(None if n is None else (lambda s, j=j: n[:, j]))
+            demand[:, j], applied[:, j], _ = control(tj, x[:, j], y[:, j], eps[:, j], xi[:, j],
+                                                     f[:, j])
+        return x, y, demand, applied, eps, xi
+
+    def actuated_control(self, noise=None):
+        """``control(t, x, y, eps, xi, f) -> (demand, sat(demand), xi')``.
+
+        With `noise` (``n(t) -> (v,)``) the controller reads ``y + n`` and
+        the saturated ``Phi^-1(y + n, t)`` (:func:`.actuators.measured_eps`);
+        with limits the plant gets ``sat(demand)`` and the anti-windup
+        corrects ``xi'``.
+        """
+        law, phi, q = self._law, self.phi, self.q
+        limits = self.limits
+        clip = limits.clipper() if limits is not None else None
+        guard = wind_guard(limits, q)
+        inputs = self._inputs
+        output, dynamics = self.controller.output, self.controller.dynamics
+        gain = state_gain_function(law, output, q) if guard is not None else None
+        no_state = np.zeros(0)
+
+        def control(t, x, y, eps, xi, f):
+            if noise is not None:
+                y = y + noise(t)
+                eps = measured_eps(phi, y, t)
+            c_in = None
+            if law is not None:
+                u = law.control(x, y, eps, xi)
+                xi_dot = law.state_derivative(xi, eps)
+            else:
+                c_in = inputs(eps, y, t, x, f)
+                u = output(t, xi, c_in)
+                xi_dot = dynamics(t, xi, c_in) if q else no_state
+            applied = u if clip is None else clip(t, u)
+            if guard is not None and applied is not u and np.any(applied != u):
+                xi_dot = guard(u, applied, xi_dot, gain(t, xi, c_in, u))
+            return u, applied, xi_dot
+
+        return control
+
+    def make_rhs(self, disturbance, *, noise=None, held=None):
         """Return ``rhs(t, w)`` for scipy's solvers.
 
-        `disturbance` is a callable ``f(t) -> (l,)`` (a signal's ``on_segment``).
+        `disturbance` is a callable ``f(t) -> (l,)`` (a signal's
+        ``on_segment``); `noise` the same for the measurement noise.  With
+        `held` (an ``(m,)`` array) the plant gets that input and the
+        controller's state is frozen: one hold interval of a sampled
+        controller (:mod:`ctrlbounds.simulation.sampled_run`).
         """
         p, v, q, size = self.p, self.v, self.q, self.size
         e0, e1 = p, p + v
         evaluate = self.evaluate
         plant_rhs = self.plant.rhs
-        control = self._control_function()
+        if held is not None:
+            frozen = np.zeros(q)
+
+            def control(t, x, y, eps, xi, f):
+                return held, frozen
+        elif noise is not None or self.limits is not None:
+            actuated = self.actuated_control(noise)
+
+            def control(t, x, y, eps, xi, f):
+                _, u, xi_dot = actuated(t, x, y, eps, xi, f)
+                return u, xi_dot
+        else:
+            control = self._control_function()
         has_f = self.plant.l > 0
         no_f = np.zeros(0)
         empty, concatenate = np.empty, np.concatenate

@@ -77,8 +77,12 @@ def _vector(values):
         ", ..." if np.size(values) > 8 else "")
 
 
-def _as_iosystem(system, role):
-    """A ``NonlinearIOSystem`` (``ct.tf`` becomes ``ct.ss``); clear errors otherwise."""
+def _as_iosystem(system, role, discrete=False):
+    """A ``NonlinearIOSystem`` (``ct.tf`` becomes ``ct.ss``); clear errors otherwise.
+
+    With `discrete`, a discrete-time system (numeric ``dt``) is accepted:
+    a sampled controller (:mod:`.sampled`).
+    """
     if isinstance(system, ct.TransferFunction):
         system = ct.ss(system)
     if not isinstance(system, ct.NonlinearIOSystem):
@@ -86,7 +90,7 @@ def _as_iosystem(system, role):
             f"the {role} must be a python-control IO system (ct.nlsys, ct.ss, ct.tf or "
             f"ct.interconnect), got {type(system).__name__}"
         )
-    if not ct.isctime(system, strict=False):
+    if not discrete and not ct.isctime(system, strict=False):
         raise ValueError(
             f"the {role} {system.name!r} is a discrete-time system (dt={system.dt}); "
             "ctrlbounds simulates continuous-time closed loops only"
@@ -497,8 +501,12 @@ def _linear_output_row(plant, j):
     return None if np.any(np.isnan(row)) else row
 
 
-def controller_dynamics(ctrl, plant, *, params=None):
+def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
     """Read a controller into a :class:`ControllerDynamics` for `plant` (a :class:`PlantDynamics`).
+
+    With `discrete` the controller may be a discrete-time system: its
+    ``dynamics`` is then the next state ``xi[k+1]`` (python-control's
+    convention) and a law's ``Ac, Bc`` are ``Ad, Bd``.
 
     Raises
     ------
@@ -507,7 +515,7 @@ def controller_dynamics(ctrl, plant, *, params=None):
         transform provides, or does not output every ``u[i]`` the plant needs.
     """
     law = getattr(ctrl, "law", None)
-    system = _as_iosystem(ctrl, "controller")
+    system = _as_iosystem(ctrl, "controller", discrete)
     name = system.name
     sources = _sources(system, plant)
     u_pos = labels_of("u", system.output_labels)

@@ -2,7 +2,7 @@
 
 from ..integrators.batch_radau import solve_batch_radau
 from ..integrators.batch_rk import BatchSolution, solve_batch
-from .response import CorridorExit, CorridorResponse
+from .response import CorridorExit, CorridorResponse, SaturationSummary
 from .signals import (
     Constant,  # former name of ConstantSignal, kept importable (not in __all__)
     ConstantSignal,
@@ -25,6 +25,7 @@ __all__ = [
     "ConstantSignal",
     "CorridorExit",
     "CorridorResponse",
+    "SaturationSummary",
     "FunctionSignal",
     "MapSignal",
     "PiecewiseConstant",

@@ -2,10 +2,64 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import control as ct
 import numpy as np
 
-__all__ = ["CorridorResponse", "CorridorExit"]
+__all__ = ["CorridorResponse", "CorridorExit", "SaturationSummary", "saturation_summary"]
+
+
+@dataclass(frozen=True)
+class SaturationSummary:
+    """Where the input limits were active in one run (per plant input).
+
+    Measured on the response's output times: a limit active only between
+    two of them is not seen.
+
+    Attributes
+    ----------
+    fraction : tuple of float
+        Fraction of the simulated time with the limit active (trapezoidal
+        rule on the output times).
+    intervals : tuple of tuple of (float, float)
+        Per input, the ``(first, last)`` output times of each run of
+        consecutive saturated samples.
+    peak_demand : tuple of float
+        ``max |u|`` the controller asked for (before the limit).
+    exit_while_saturated : bool
+        The run left its corridor with a limit active at the exit instant.
+    """
+
+    fraction: tuple
+    intervals: tuple
+    peak_demand: tuple
+    exit_while_saturated: bool
+
+
+def saturation_summary(t, saturated, demand, exited):
+    """The :class:`SaturationSummary` of boolean ``(m, M)`` `saturated` at times `t`.
+
+    Examples
+    --------
+    >>> s = saturation_summary(np.arange(5.0), np.array([[0, 1, 1, 0, 1]], bool),
+    ...                        np.array([[0.0, 3.0, -4.0, 1.0, 2.0]]), exited=True)
+    >>> s.intervals, s.peak_demand, s.exit_while_saturated
+    ((((1.0, 2.0), (4.0, 4.0)),), (4.0,), True)
+    """
+    t = np.asarray(t, dtype=float)
+    span = t[-1] - t[0] if t.size > 1 else 0.0
+    fractions, intervals = [], []
+    for row in np.asarray(saturated, dtype=bool):
+        level = row.astype(float)
+        fractions.append(float(np.sum((level[1:] + level[:-1]) * np.diff(t)) / (2 * span))
+                         if span > 0 else float(row.any()))
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], row.astype(int), [0]])))
+        intervals.append(tuple((float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2],
+                                                                               edges[1::2])))
+    peaks = tuple(float(np.max(np.abs(r))) if r.size else 0.0 for r in np.asarray(demand))
+    return SaturationSummary(tuple(fractions), tuple(intervals), peaks,
+                             bool(exited and np.any(np.asarray(saturated)[:, -1])))
 
 
 class CorridorResponse(ct.TimeResponseData):
@@ -32,8 +86,22 @@ class CorridorResponse(ct.TimeResponseData):
         ``|h(t, x) - Phi(eps, t)|`` for a plant with a nonlinear output
         (the integration's consistency error); zeros for ``y = C x``.
     path : str
-        ``"matrix"`` (plant and controller integrated as matrices) or
-        ``"functions"`` (the blocks' own functions called).
+        ``"matrix"`` (plant and controller integrated as matrices),
+        ``"functions"`` (the blocks' own functions called),
+        ``"sampled-exact"`` (a sampled controller, the plant in closed form
+        between samples) or ``"sampled-stepper"`` (a sampled controller,
+        the plant integrated between samples).
+    u_demand : (m, M) ndarray
+        What the controller asked for; ``u`` is what the plant received
+        (equal without ``u_limits``).
+    u_min, u_max : (m, M) ndarray
+        The input limits at the response times (``-inf``/``inf`` if none).
+    saturated : (m, M) bool ndarray
+        The limit was active (``u_demand != u``).
+    saturation : SaturationSummary
+        Fraction of time, intervals, peak demand, exit while saturated.
+    sample_period : float or None
+        ``h`` of a sampled controller.
 
     Use :meth:`signal` for one group of outputs (``resp.signal("eps")``);
     note that ``resp.y`` and ``resp.u`` are python-control's names for *all*
@@ -41,8 +109,17 @@ class CorridorResponse(ct.TimeResponseData):
     """
 
     def __init__(self, *args, lower, upper, margin, drift=None, path="matrix", t_exit=None,
-                 exit_channel=None, exit_value=None, **kwargs):
+                 exit_channel=None, exit_value=None, u_demand=None, u_applied=None,
+                 u_min=None, u_max=None, sample_period=None, **kwargs):
         super().__init__(*args, **kwargs)
+        applied = self.signal("u") if u_applied is None else u_applied
+        self.u_demand = applied if u_demand is None else u_demand
+        self.u_min = np.full(applied.shape, -np.inf) if u_min is None else u_min
+        self.u_max = np.full(applied.shape, np.inf) if u_max is None else u_max
+        self.saturated = np.asarray(self.u_demand != applied, dtype=bool)
+        self.sample_period = sample_period
+        self.saturation = saturation_summary(self.time, self.saturated, self.u_demand,
+                                             t_exit is not None)
         self.drift = np.zeros_like(margin) if drift is None else drift
         self.path = path
         self.lower = lower
@@ -79,10 +156,15 @@ class CorridorExit(ValueError):
 
     def __init__(self, t, channel, value, lower, upper, response):
         side = "upper" if abs(value - upper) <= abs(value - lower) else "lower"
+        limited = ""
+        if response.saturation.exit_while_saturated:
+            active = [f"u[{i}]" for i in np.flatnonzero(response.saturated[:, -1])]
+            limited = (f" while the input limit was active on {', '.join(active)} (the corridor "
+                       "now depends on the limit: see cb.smallest_input_limit)")
         super().__init__(
             f"y[{channel}] left the corridor through its {side} bound at t={t:.9g}: "
-            f"y={value:.12g}, bounds ({lower:.12g}, {upper:.12g}); use on_exit='return' "
-            "to get the truncated response"
+            f"y={value:.12g}, bounds ({lower:.12g}, {upper:.12g}){limited}; use "
+            "on_exit='return' to get the truncated response"
         )
         self.t, self.channel, self.value = t, channel, value
         self.lower, self.upper = lower, upper

@@ -23,7 +23,8 @@ from ..blocks.transform_block import saturation_limit
 from ..integrators.stepping import integrate_segment
 from .options import DEFAULTS, SimulationOptions
 from .response import CorridorExit, CorridorResponse
-from .signals import as_signal
+from .sampled_run import run_sampled
+from .signals import Signal, as_signal
 
 __all__ = ["simulate", "DEFAULTS", "DisturbanceJumpWarning"]
 
@@ -52,11 +53,31 @@ def check_horizon(T):
         )
 
 
-def breakpoints(T, signal, band):
-    """Restart times in ``(T[0], T[-1])``: the signal's jumps and the corridor's kinks."""
-    cuts = np.unique(np.concatenate([np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float),
-                                     np.asarray(band.breakpoints(T[0], T[-1]), dtype=float)]))
+def breakpoints(T, signal, band, *others):
+    """Restart times in ``(T[0], T[-1])``: the signal's jumps and the corridor's kinks.
+
+    `others` are more objects with ``breakpoints(t0, t1)`` (measurement
+    noise, time-varying input limits) or None.
+    """
+    sources = [signal, band] + [o for o in others if o is not None]
+    cuts = np.unique(np.concatenate([np.asarray(o.breakpoints(T[0], T[-1]), dtype=float)
+                                     for o in sources]))
     return cuts[(cuts > T[0]) & (cuts < T[-1])]
+
+
+def measurement_signal(noise, v, t0):
+    """The measurement noise as a :class:`Signal` of size `v`, or None."""
+    if noise is None:
+        return None
+    if not isinstance(noise, Signal):
+        raise TypeError(
+            "measurement_noise must be None or a cb.Signal of the size of y (e.g. "
+            f"cb.band_limited_white_noise(..., size={v})), got {type(noise).__name__}")
+    if noise.size != v:
+        raise ValueError(f"measurement_noise must have size {v} (one channel per output y), "
+                         f"got a signal of size {noise.size}")
+    noise(float(t0))  # evaluated once: a bad signal fails here, named
+    return noise
 
 
 def check_corridor_around(band, t_last, t_exit, T):
@@ -111,9 +132,9 @@ def initial_output(clsys, X0, t0=0.0):
     return plant.output(t0, X0[: plant.n])
 
 
-def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=None,
-             exit_margin=None, max_step=None, max_steps=None, jump_warning=None,
-             on_exit="raise", **kwargs):
+def simulate(clsys, T, x0, f=None, *, measurement_noise=None, params=None, method=None,
+             rtol=None, atol=None, exit_margin=None, max_step=None, max_steps=None,
+             jump_warning=None, on_exit="raise", **kwargs):
     """Simulate a corridor closed loop from :func:`~ctrlbounds.closed_loop`.
 
     Parameters
@@ -136,6 +157,13 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
         declared breakpoints is assumed smooth: a change of more than
         ``jump_warning`` between two accepted steps gives a
         :class:`DisturbanceJumpWarning`.
+    measurement_noise : Signal, optional
+        Noise ``n(t)`` of the size of ``y``: the controller reads ``y + n``
+        and ``eps = Phi^-1(y + n, t)``, which saturates at
+        ``+-saturation_limit(phi, t)`` (34.5388 for the logistic sigmoid)
+        where ``y + n`` is outside the corridor
+        (:func:`ctrlbounds.engine.actuators.measured_eps`); the true ``y``
+        decides inside/outside.  Its breakpoints are restarts.
     params : dict, optional
         Parameters for the blocks' functions, as in
         ``ct.input_output_response``.
@@ -219,12 +247,23 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
         raise ValueError("f was given but the plant has no disturbance input (it has no f[j] inputs)")
     signal = as_signal(f, n_f, t0=float(T[0]))
     phi = spec.transform
+    noise = measurement_signal(measurement_noise, phi.v, T[0])
     phi.band.check(T)
-    loop = spec.loop(params)
+    if spec.limits is not None:
+        spec.limits.check(T)
+    loop = spec.loop(params, generic=noise is not None)
     X0 = initial_states(clsys, x0)
     n_plant = spec.plant_dynamics.n
     check_initial(phi, loop.output(T[0], X0[:n_plant]), T[0])
-    response = _run(clsys, loop, T, X0, signal, options)
+    if spec.sampled:
+        if spec.sample_period > T[-1] - T[0]:
+            raise ValueError(
+                f"the sampling period h={spec.sample_period!r} is longer than the horizon "
+                f"{T[-1] - T[0]!r}: the controller would act once; shorten h or lengthen T")
+        response = _response(clsys, loop, signal, **run_sampled(spec, loop, T, X0, signal,
+                                                                noise, options))
+    else:
+        response = _run(clsys, loop, T, X0, signal, options, noise)
     if response.t_exit is not None and on_exit == "raise":
         k = response.exit_channel
         raise CorridorExit(response.t_exit, k, response.exit_value,
@@ -233,7 +272,7 @@ def simulate(clsys, T, x0, f=None, *, params=None, method=None, rtol=None, atol=
 
 
 # -- the run ---------------------------------------------------------------------------------
-def _run(clsys, loop, T, X0, signal, options):
+def _run(clsys, loop, T, X0, signal, options, noise=None):
     phi = loop.phi
     n_plant = loop.n
     limit = saturation_limit(phi, T[0], options.exit_margin)
@@ -247,12 +286,15 @@ def _run(clsys, loop, T, X0, signal, options):
         return g if g == g else -np.inf
 
     times, states, exit_time = [], [], None
-    edges = np.concatenate([[T[0]], breakpoints(T, signal, phi.band), [T[-1]]])
+    limits = getattr(loop, "limits", None)
+    edges = np.concatenate([[T[0]], breakpoints(T, signal, phi.band, noise, limits), [T[-1]]])
     budget = options.max_steps
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
         keep = T[(T >= a) & ((T <= b) if last else (T < b))]
-        rhs = loop.make_rhs(watch.recording(signal.on_segment(a, b)))
+        disturbance = watch.recording(signal.on_segment(a, b))
+        rhs = (loop.make_rhs(disturbance) if noise is None else
+               loop.make_rhs(disturbance, noise=noise.on_segment(a, b)))
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             seg = integrate_segment(rhs, (a, b), w, np.union1d(keep, [b]), leaving,
                                     method=options.method, max_steps=budget, watch=watch,
@@ -274,11 +316,17 @@ def _run(clsys, loop, T, X0, signal, options):
         w = seg.y[:, -1]
     t = np.concatenate(times)
     W = np.concatenate(states, axis=1)
-    x, y, u, eps, xi = loop.signals(t, W, signal)
+    if noise is not None or limits is not None:
+        x, y, demand, u, eps, xi = loop.actuated_signals(t, W, signal, noise)
+    else:
+        x, y, u, eps, xi = loop.signals(t, W, signal)
+        demand = u
     margin = phi.margin(eps, t)
     channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
-    return _response(clsys, loop, t, np.vstack([x, xi]), y, u, eps, signal, margin,
-                     loop.drift(t, W), exit_time, channel)
+    path = "matrix" if loop.linear and getattr(loop, "law", None) is not None else "functions"
+    return _response(clsys, loop, signal, t=t, x=x, xi=xi, y=y, u=u, demand=demand, eps=eps,
+                     margin=margin, t_exit=exit_time, channel=channel, path=path,
+                     drift=loop.drift(t, W))
 
 
 class _Watch:
@@ -354,15 +402,19 @@ def _raise_unless_exit(loop, seg, exit_margin):
 
 
 # -- result -----------------------------------------------------------------------------------
-def _response(clsys, loop, t, states, y, u, eps, signal, margin, drift, exit_time, channel):
+def _response(clsys, loop, signal, *, t, x, xi, y, u, demand, eps, margin, t_exit, channel,
+              path, drift=None):
     band = loop.phi.band
-    exit_value = None if exit_time is None else float(y[channel, -1])
+    spec = clsys.spec
+    exit_value = None if t_exit is None else float(y[channel, -1])
+    u_min, u_max = spec.limits.on(t) if spec.limits is not None else (None, None)
     return CorridorResponse(
-        t, np.vstack([y, u, eps]), states,
+        t, np.vstack([y, u, eps]), np.vstack([x, xi]),
         signal.sample(t) if signal.size else np.zeros((0, t.size)),
         output_labels=clsys.output_labels, state_labels=clsys.state_labels,
         input_labels=clsys.input_labels, sysname=clsys.name, issiso=False,
         lower=band.lower(t), upper=band.upper(t), margin=margin, drift=drift,
-        path="matrix" if loop.linear and getattr(loop, "law", None) is not None else "functions",
-        t_exit=exit_time, exit_channel=channel, exit_value=exit_value,
+        path=path, t_exit=t_exit, exit_channel=channel, exit_value=exit_value,
+        u_demand=demand, u_applied=u, u_min=u_min, u_max=u_max,
+        sample_period=spec.sample_period,
     )
