@@ -18,6 +18,7 @@ Layers (lower ones never import higher ones):
 - :mod:`ctrlbounds.simulation` -- disturbance signals and the exit-aware simulator;
 - :mod:`ctrlbounds.lmi` -- the certificates (LMIs) of Theorems 2-4;
 - :mod:`ctrlbounds.sweeps` -- sweeps over uncertainty boxes, vectorized over cases;
+- :mod:`ctrlbounds.deployment` -- the input limit and sampling period a design needs;
 - :mod:`ctrlbounds.paper` -- the paper's examples and figures.
 """
 
@@ -71,6 +72,7 @@ from .simulation import (
     simulate,
 )
 from .plotting import plot_corridor, plot_response
+from .deployment import SearchResult, largest_sample_period, smallest_input_limit
 from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
 from . import lmi
 
@@ -125,6 +127,9 @@ __all__ = [
     "simulate",
     "plot_corridor",
     "plot_response",
+    "SearchResult",
+    "largest_sample_period",
+    "smallest_input_limit",
     "Choice",
     "Interval",
     "SweepCase",

@@ -70,17 +70,22 @@ class _Sampler:
         self.gain = (state_gain_function(self.law, ctrl.output, ctrl.q)
                      if self.guard is not None else None)
         self.noise = noise
+        self.update_reads_eps = ctrl.law is not None  # a law's state update needs eps only
 
     def step(self, t, x, y, eps, xi, f, n=None):
         """``(demand, applied, xi_next)`` at the sample `t` (`n`: the noise there, if known)."""
         if self.noise is not None:
             y = y + (self.noise(np.array([t]))[:, 0] if n is None else n)
             eps = measured_eps(self.phi, y, t)
-        c_in = self.inputs(eps, y, t, x, f)
-        u = self.law.control(x, y, eps, xi) if self.law is not None else self.output(t, xi, c_in)
+        law = self.law
+        c_in = None if law is not None and (self.q == 0 or self.update_reads_eps) else \
+            self.inputs(eps, y, t, x, f)
+        u = law.control(x, y, eps, xi) if law is not None else self.output(t, xi, c_in)
         xi_next = self.update(t, xi, eps, c_in)
         applied = u if self.clip is None else self.clip(t, u)
         if self.guard is not None and np.any(applied != u):
+            if c_in is None:
+                c_in = self.inputs(eps, y, t, x, f)
             change = self.guard(u, applied, (xi_next - xi) / self.h, self.gain(t, xi, c_in, u))
             xi_next = xi + self.h * change
         return u, applied, xi_next
@@ -136,7 +141,8 @@ class _Exact:
         if self.fast_inverse is None:
             return self.phi.inverse(y, t)
         width = up - lo
-        return self.fast_inverse((y - lo) / width, (up - y) / width)
+        with np.errstate(invalid="ignore", divide="ignore"):  # outside: NaN/inf, an exit
+            return self.fast_inverse((y - lo) / width, (up - y) / width)
 
     def matrices(self, lengths):
         """``e^{A d}``, ``Gamma(d) B`` and the Gauss-node propagators for every length.
@@ -201,8 +207,44 @@ def knot_grid(samples, T, ends, breakpoints):
     return knots, first
 
 
+def _sample_propagators(E, GB, J, first):
+    """From each sample's start to each of its knots: ``x = Phi x_k + Psi u_k + S``.
+
+    Returns ``(Phi, Psi, S, index)`` of shapes ``(K, P+1, n, n)``,
+    ``(K, P+1, n, m)``, ``(K, P+1, n)`` and ``(K, P+1)`` (the knot of each
+    entry, -1 for padding), ``P`` the most knot intervals in a sample; the
+    recursion runs over the position in the sample, vectorized over samples.
+    """
+    counts = np.diff(first)
+    K, P = counts.size, int(counts.max())
+    n, m = GB.shape[1], GB.shape[2]
+    pos = np.arange(P)[None]
+    valid = pos < counts[:, None]
+    interval = np.where(valid, first[:-1, None] + pos, 0)
+    Ep = np.where(valid[..., None, None], E[interval], np.eye(n))
+    GBp = np.where(valid[..., None, None], GB[interval], 0.0)
+    Jp = np.where(valid[..., None], J[interval], 0.0)
+    Phi = np.empty((K, P + 1, n, n))
+    Psi = np.empty((K, P + 1, n, m))
+    S = np.empty((K, P + 1, n))
+    Phi[:, 0], Psi[:, 0], S[:, 0] = np.eye(n), 0.0, 0.0
+    for i in range(P):
+        Phi[:, i + 1] = Ep[:, i] @ Phi[:, i]
+        Psi[:, i + 1] = Ep[:, i] @ Psi[:, i] + GBp[:, i]
+        S[:, i + 1] = np.einsum("kab,kb->ka", Ep[:, i], S[:, i]) + Jp[:, i]
+    index = np.where(np.arange(P + 1)[None] <= counts[:, None], first[:-1, None]
+                     + np.arange(P + 1)[None], -1)
+    return Phi, Psi, S, index, counts
+
+
 def _run_exact(prop, sampler, T, X0, xi0, samples, ends, q):
-    """The sampled loop on the exact path (see the module): knots, then one pass over samples."""
+    """The sampled loop on the exact path (see the module).
+
+    One pass over the samples carries ``x_k`` with the propagators of
+    :func:`_sample_propagators`; the corridor is then checked at every
+    knot at once, and the first knot outside ends the run (the exit located
+    by :func:`_locate` between it and the knot before).
+    """
     phi, band, signal = prop.phi, prop.band, prop.signal
     cuts = np.concatenate([signal.breakpoints(T[0], T[-1]), band.breakpoints(T[0], T[-1])])
     knots, first = knot_grid(samples, T, ends, cuts[(cuts > T[0]) & (cuts < T[-1])])
@@ -210,55 +252,59 @@ def _run_exact(prop, sampler, T, X0, xi0, samples, ends, q):
     lengths = np.diff(knots)
     E, GB, nodes = prop.matrices(lengths)
     J = prop.forcing(knots, lengths, nodes)
+    Phi, Psi, S, index, counts = _sample_propagators(E, GB, J, first)
+    end = np.arange(samples.size), counts
+    Phi_end, Psi_end, S_end = Phi[end], Psi[end], S[end]
     lower, upper = band.lower(knots), band.upper(knots)
-    width = upper - lower
-    L, n = prop.L, prop.n
-    X = np.empty((knots.size, n))
-    X[0] = X0
-    m = GB.shape[2]
-    U, Udem = np.empty((samples.size, m)), np.empty((samples.size, m))
-    XI = np.empty((samples.size, q))
-    xi, t_exit, bad_at = np.array(xi0, dtype=float), None, None
-    done = samples.size
-    F = signal.sample(samples) if signal.size else np.zeros((0, samples.size))
+    L, n, m = prop.L, prop.n, GB.shape[2]
+    K = samples.size
+    Xs, U, Udem = np.empty((K, n)), np.empty((K, m)), np.empty((K, m))
+    XI = np.empty((K, q))
+    F = signal.sample(samples) if signal.size else np.zeros((0, K))
     N = sampler.noise.sample(samples) if sampler.noise is not None else None
     lo_s, up_s = lower[:, first[:-1]], upper[:, first[:-1]]
+    x, xi, done = np.array(X0, dtype=float), np.array(xi0, dtype=float), K
     for k, a in enumerate(samples.tolist()):
-        j0, j1 = int(first[k]), int(first[k + 1])
-        x = X[j0]
         y = L @ x
         eps = prop.inverse_at(y, lo_s[:, k], up_s[:, k], a)
+        total = float(eps.sum())
+        if total - total != 0.0:
+            done = k  # outside at this sample: the exit was before it
+            break
         demand, u, xi_next = sampler.step(a, x, y, eps, xi, F[:, k],
                                           None if N is None else N[:, k])
-        U[k], Udem[k], XI[k] = u, demand, xi
-        for j in range(j0, j1):
-            x = E[j] @ x + GB[j] @ u + J[j]
-            X[j + 1] = x
-        Y = X[j0 + 1:j1 + 1] @ L.T
-        rel = np.minimum(Y.T - lower[:, j0 + 1:j1 + 1], upper[:, j0 + 1:j1 + 1] - Y.T) \
-            / width[:, j0 + 1:j1 + 1]
-        low = np.min(rel, axis=0)
-        outside = np.flatnonzero(~(low > prop.exit_margin))
-        if outside.size:
-            bad_at, done = j0 + int(outside[0]), k + 1
-            break
+        Xs[k], U[k], Udem[k], XI[k] = x, u, demand, xi
+        x = Phi_end[k] @ x + Psi_end[k] @ u + S_end[k]
         xi = xi_next
-    last = int(first[done]) if bad_at is None else bad_at
-    sample_of = np.clip(np.searchsorted(first, np.arange(last + 1), side="right") - 1, 0, done - 1)
-    if bad_at is not None:
-        k = int(sample_of[bad_at])
-        t_exit, x_exit = _locate(prop, knots[bad_at], knots[bad_at + 1], X[bad_at], U[k])
-    index = np.searchsorted(knots, T)
+    done = max(done, 1)
+    ks = slice(0, done)
+    states = (np.einsum("kpab,kb->kpa", Phi[ks], Xs[ks]) + np.einsum("kpab,kb->kpa", Psi[ks], U[ks])
+              + S[ks])
+    X = np.empty((int(first[done]) + 1, n))
+    valid = index[ks] >= 0
+    X[index[ks][valid]] = states[valid]
+    sample_of = np.repeat(np.arange(done), counts[:done])
+    sample_of = np.append(sample_of, done - 1)
+    Y = X @ L.T
+    rel = np.minimum(Y.T - lower[:, :X.shape[0]], upper[:, :X.shape[0]] - Y.T) \
+        / (upper - lower)[:, :X.shape[0]]
+    outside = np.flatnonzero(~(np.min(rel, axis=0) > prop.exit_margin))
+    t_exit = None
+    last = X.shape[0] - 1
+    if outside.size:
+        bad = int(outside[0])
+        k = int(sample_of[bad - 1])
+        t_exit, x_exit = _locate(prop, knots[bad - 1], knots[bad], X[bad - 1], U[k])
+        last = bad - 1
     tol = 1e-12 * (ends[0] - samples[0])
-    index = np.where((index < knots.size) & (np.abs(knots[np.minimum(index, knots.size - 1)] - T)
-                                             <= tol), index, np.maximum(index - 1, 0))
-    mask = index <= (last if bad_at is None else bad_at)
-    if bad_at is not None:
+    rows = np.searchsorted(knots, T - tol)
+    mask = rows <= last
+    if t_exit is not None:
         mask &= T < t_exit
-    t, rows = T[mask], index[mask]
+    t, rows = T[mask], rows[mask]
     x = X[rows].T
-    ks = sample_of[np.minimum(rows, last)]
-    u, demand, xis = U[ks].T, Udem[ks].T, XI[ks].T
+    kk = sample_of[rows]
+    u, demand, xis = U[kk].T, Udem[kk].T, XI[kk].T
     if t_exit is not None:
         t = np.append(t, t_exit)
         x, u = np.column_stack([x, x_exit]), np.column_stack([u, U[k]])

@@ -259,7 +259,7 @@ def simulate(clsys, T, x0, f=None, *, measurement_noise=None, params=None, metho
         if spec.sample_period > T[-1] - T[0]:
             raise ValueError(
                 f"the sampling period h={spec.sample_period!r} is longer than the horizon "
-                f"{T[-1] - T[0]!r}: the controller would act once; shorten h or lengthen T")
+                f"{float(T[-1] - T[0])!r}: the controller would act once; shorten h or lengthen T")
         response = _response(clsys, loop, signal, **run_sampled(spec, loop, T, X0, signal,
                                                                 noise, options))
     else:
