@@ -71,8 +71,14 @@ from .simulation import (
     saturate,
     simulate,
 )
-from .plotting import plot_corridor, plot_response
-from .deployment import SearchResult, largest_sample_period, smallest_input_limit
+from .plotting import plot_corridor, plot_response, plot_saturation, plot_tradeoff
+from .deployment import (
+    InputBound,
+    SearchResult,
+    certified_input_bound,
+    largest_sample_period,
+    smallest_input_limit,
+)
 from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
 from . import lmi
 
@@ -127,7 +133,11 @@ __all__ = [
     "simulate",
     "plot_corridor",
     "plot_response",
+    "plot_saturation",
+    "plot_tradeoff",
     "SearchResult",
+    "InputBound",
+    "certified_input_bound",
     "largest_sample_period",
     "smallest_input_limit",
     "Choice",

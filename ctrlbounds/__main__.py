@@ -1,8 +1,8 @@
 """Command line: ``python -m ctrlbounds reproduce [--out DIR] [--seed N] [--horizon T]``.
 
 ``reproduce`` simulates every example of the paper, writes one PNG per
-figure, ``summary.csv`` and ``gamma.csv`` into ``--out`` and prints the
-tables (:func:`ctrlbounds.paper.reproduce.reproduce`).
+figure, ``summary.csv``, ``gamma.csv`` and ``deployment.csv`` (smallest input
+limit, largest sampling period) into ``--out`` and prints the tables (:func:`ctrlbounds.paper.reproduce.reproduce`).
 
 Exit status: 0 when every run stayed inside its corridor, 1 when one left
 it (the message names the run), 2 for bad arguments (argparse convention:
@@ -72,6 +72,8 @@ def build_parser():
                      help="worker processes (default: min(2, number of cores))")
     rep.add_argument("--no-progress", dest="progress", action="store_false",
                      help="do not show progress bars")
+    rep.add_argument("--no-deployment", dest="deployment", action="store_false",
+                     help="skip the table of smallest input limits and largest sampling periods")
     return parser
 
 
@@ -100,7 +102,7 @@ def main(argv=None):
     from ctrlbounds.paper.reproduce import reproduce
 
     result = reproduce(args.out, seed=args.seed, horizon=args.horizon, jobs=args.jobs,
-                       progress=args.progress)
+                       progress=args.progress, deployment=args.deployment)
     if not result.ok:
         names = ", ".join(f"{row.run} (at t={row.t_end:.6g})" for row in result.failures)
         print(f"error: {len(result.failures)} run(s) left their corridor: {names}",

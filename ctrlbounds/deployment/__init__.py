@@ -11,6 +11,8 @@ live with the engine (:mod:`ctrlbounds.engine.actuators`,
 (:mod:`ctrlbounds.simulation.sampled_run`).
 """
 
+from .certified import InputBound, certified_input_bound, law_l1_gain
 from .searches import SearchResult, largest_sample_period, smallest_input_limit
 
-__all__ = ["SearchResult", "largest_sample_period", "smallest_input_limit"]
+__all__ = ["InputBound", "certified_input_bound", "law_l1_gain", "SearchResult",
+           "largest_sample_period", "smallest_input_limit"]

@@ -9,7 +9,10 @@
 3. writes ``summary.csv`` (one row per run: ``run, inside, min_margin,
    max_abs_u, max_abs_eps, t_end, wall_s, certified``) and ``gamma.csv``
    (the margins of Example 6's gamma study, Fig. 5);
-4. returns a frozen :class:`Reproduction`; ``ok`` is False if a run left
+4. writes ``deployment.csv``: the smallest symmetric input limit and the
+   largest sampling period that keep the corridor for Examples 5 and 7
+   (:mod:`ctrlbounds.paper.deployment`, resolution 2 %);
+5. returns a frozen :class:`Reproduction`; ``ok`` is False if a run left
    its corridor.
 
 ``certified`` says which sufficient condition of the paper was checked with
@@ -106,6 +109,9 @@ class Reproduction:
     summary_path, gamma_path : pathlib.Path
     wall_s : float
         Wall time of the whole reproduction.
+    deployment_rows : tuple of DeploymentRow
+        Smallest ``U`` and largest ``h`` per example (empty if skipped).
+    deployment_path : pathlib.Path or None
     """
 
     rows: tuple
@@ -114,6 +120,8 @@ class Reproduction:
     summary_path: pathlib.Path
     gamma_path: pathlib.Path
     wall_s: float
+    deployment_rows: tuple = ()
+    deployment_path: pathlib.Path = None
 
     @property
     def failures(self):
@@ -311,7 +319,8 @@ def _progress_bar(desc, enabled):
     return wrap
 
 
-def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=print):
+def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=print,
+              deployment=True):
     """Simulate every run of the paper, write the figures and the summaries.
 
     Parameters
@@ -328,6 +337,9 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
         Show tqdm progress bars (on stderr).
     echo : callable or None
         Where the tables go (default ``print``; None for silence).
+    deployment : bool
+        Also find the smallest input limit and the largest sampling period
+        of Examples 5 and 7 (``deployment.csv``).
 
     Returns
     -------
@@ -349,12 +361,22 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
     figures = save_figures(responses, out, progress=_progress_bar("plot", progress))
     summary_path = write_csv(out / "summary.csv", rows)
     gamma_path = write_csv(out / "gamma.csv", gamma_rows)
+    deploy_rows, deploy_path = (), None
+    if deployment:
+        from .deployment import deployment_rows
+
+        deploy_rows = deployment_rows(seed=seed, horizon=horizon, jobs=jobs or default_jobs())
+        deploy_path = write_csv(out / "deployment.csv", deploy_rows)
     result = Reproduction(rows, gamma_rows, figures, summary_path, gamma_path,
-                          time.perf_counter() - start)
+                          time.perf_counter() - start, deploy_rows, deploy_path)
     if echo is not None:
         echo(format_table(rows))
         echo("\nExample 6, gamma study (Fig. 5): margins of y to the nearer bound")
         echo(format_table(gamma_rows))
+        if deploy_rows:
+            echo("\nDeployment (simulated): smallest |u| <= U and largest sampling period h "
+                 "that keep the corridor (nan: none down to h_min)")
+            echo(format_table(deploy_rows))
         echo(f"\n{len(figures)} figures, {summary_path.name} and {gamma_path.name} in {out}; "
              f"wall time {result.wall_s:.1f} s")
     return result
