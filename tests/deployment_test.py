@@ -300,3 +300,27 @@ def test_bad_search_arguments():
                                 x0=[19.75])
     with pytest.raises(ValueError, match="x0 is required"):
         cb.largest_sample_period(linear_integrator(), PHI, eps_gain(1.0), 1.0)
+
+
+# -- the bound on |u| a certificate implies -------------------------------------------------
+@pytest.mark.parametrize("a,c,d", [(-2.0, 3.0, -1.0), (-0.5, -1.0, 0.0)])
+def test_certified_input_bound_of_a_filter_is_its_l1_gain(a, c, d):
+    # u = (c/(p - a) + d) eps: L1 gain |d| + |c|/|a|; with |eps| <= 2 the bound is twice that
+    ctrl = ct.ss([[a]], [[1.0]], [[c]], [[d]], inputs=["eps[0]"], outputs=["u[0]"], name="f")
+    bound = cb.certified_input_bound(ctrl, PHI, 3.0, eps_bound=2.0)
+    assert bound.derivable and not bound.reason
+    np.testing.assert_allclose(bound.value, [2 * (abs(d) + abs(c) / abs(a))], rtol=1e-7)
+
+
+def test_certified_input_bound_output_feedback_and_refusals():
+    ctrl = cb.output_feedback([[0.5]], [[-2.0]])
+    bound = cb.certified_input_bound(ctrl, PHI, 3.0, eps_bound=1.5)
+    np.testing.assert_allclose(bound.value, [0.5 * 20.5 + 2.0 * 1.5])   # |y| <= 20.5 here
+    state = cb.state_feedback([[1.0]], [[1.0]], [[1.0]], 1.0)    # Dx = -(LB)^-1 L A = -1
+    refused = cb.certified_input_bound(state, PHI, 3.0, eps_bound=1.0)
+    assert not refused.derivable and refused.value is None and "reads the plant state" in refused.reason
+    assert "no certificate bounds eps" in cb.certified_input_bound(ctrl, PHI, 3.0,
+                                                                    eps_bound=None).reason
+    unstable = ct.ss([[0.1]], [[1.0]], [[1.0]], [[0.0]], inputs=["eps[0]"], outputs=["u[0]"],
+                     name="g")
+    assert "not Hurwitz" in cb.certified_input_bound(unstable, PHI, 3.0, eps_bound=1.0).reason

@@ -52,7 +52,8 @@ class SearchResult:
         ``(value, held, min_margin)`` in the order tried (min over cases;
         ``U = inf`` is the run without limits).
     note : str
-        How the search ended, in words.
+        How the search ended, in words (with the number of runs the solver
+        gave up on inside the corridor: those count as not held, margin nan).
     """
 
     quantity: str
@@ -96,21 +97,34 @@ class _Trial:
 
     def __init__(self, build, T, cases, options):
         self.build, self.T, self.cases, self.options = build, T, cases, options
-        self.tried, self.simulations = [], 0
+        self.tried, self.simulations, self.failures = [], 0, 0
 
     def __call__(self, value):
         clsys = self.build(value)
         worst = np.inf
         held = True
+        resp = None
         for f, x0 in self.cases:
-            resp = simulate(clsys, self.T, x0=x0, f=f, on_exit="return", **self.options)
             self.simulations += 1
+            try:
+                resp = simulate(clsys, self.T, x0=x0, f=f, on_exit="return", **self.options)
+            except RuntimeError:  # the solver gave up inside the corridor: not established
+                self.failures += 1
+                held, worst = False, float("nan")
+                break
             worst = min(worst, resp.min_margin if resp.inside else min(resp.min_margin, 0.0))
             if not resp.inside:
                 held = False
                 break
         self.tried.append((float(value), held, float(worst)))
         return held, resp
+
+
+def _failures(trial):
+    if not trial.failures:
+        return ""
+    return (f"; {trial.failures} run(s) ended by a solver failure inside the corridor, "
+            "counted as not held")
 
 
 def _options(method, rtol, atol, measurement_noise):
@@ -120,7 +134,7 @@ def _options(method, rtol, atol, measurement_noise):
 
 
 def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, resolution=1e-3,
-                         factor=1.05, anti_windup="conditional", tracking_time=None,
+                         factor=1.05, anti_windup=None, tracking_time=None,
                          measurement_noise=None, method=None, rtol=None, atol=None):
     """Smallest symmetric limit ``|u_i| <= U`` that keeps the corridor.
 
@@ -215,11 +229,11 @@ def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, re
     return SearchResult("U", hi, (lo, hi), searched, resolution, trial.simulations,
                         tuple(trial.tried),
                         f"bisection on (0, {searched[1]:.6g}]: |u| <= {hi:.6g} held, "
-                        f"{lo:.6g} failed (unlimited peak {peak:.6g})")
+                        f"{lo:.6g} failed (unlimited peak {peak:.6g})" + _failures(trial))
 
 
 def largest_sample_period(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u_limits=None,
-                          resolution=1e-3, h_start=None, h_min=None, anti_windup="conditional",
+                          resolution=1e-3, h_start=None, h_min=None, anti_windup=None,
                           tracking_time=None, measurement_noise=None, method=None, rtol=None,
                           atol=None):
     """Largest sampling period ``h`` of `ctrl` that keeps the corridor.
@@ -320,4 +334,4 @@ def largest_sample_period(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u
     return SearchResult("h", held_h, (held_h, failed_h), searched, resolution, trial.simulations,
                         tuple(trial.tried),
                         f"doubling/halving from {h:.3g}, then bisection: h={held_h:.6g} held, "
-                        f"{failed_h:.6g} failed")
+                        f"{failed_h:.6g} failed" + _failures(trial))

@@ -10,7 +10,9 @@ true ``y`` decides inside/outside.
 
 Anti-windup (only for controllers with states, when a limit is given):
 
-- ``"conditional"`` (default): conditional integration (clamping).  While a
+- ``None`` (default): none, the plain saturation of the demand (what the
+  actuator does; Lipschitz in the state, so the solvers step through it);
+- ``"conditional"``: conditional integration (clamping).  While a
   channel ``i`` is saturated and the controller's state derivative moves
   its demand further past the limit, ``(G xi')_i`` of the same sign as
   ``u_i - sat(u_i)``, the state derivative is set to zero, so the state
@@ -18,7 +20,13 @@ Anti-windup (only for controllers with states, when a limit is given):
 - ``"back-calculation"``: ``xi' += G^+ (sat(u) - u) / T_t`` with tracking
   time ``T_t`` (``tracking_time``), the multi-input form of the PI rule
   ``I' += (sat(u) - u) / T_t``;
-- ``None``: none (the pure saturation of the demand).
+
+Conditional integration switches ``xi'`` on and off, a discontinuous
+right-hand side: a continuous-time controller with fast states chatters
+on the switch (Example 7's filter under a limit tried by
+:func:`~ctrlbounds.smallest_input_limit`: LSODA reached its 500000 steps
+at t = 1.24 s), so it is not the default; on a sampled
+controller the switch acts once per sample and costs nothing.
 
 ``G = du/dxi`` is ``Cc`` of a :class:`~ctrlbounds.LinearLaw`, or a forward
 difference of the user's output function (evaluated only while saturated).
@@ -74,7 +82,7 @@ class InputLimits:
     m: int
     lower: Optional[Bound]
     upper: Optional[Bound]
-    anti_windup: Optional[str] = "conditional"
+    anti_windup: Optional[str] = None
     tracking_time: Optional[float] = None
 
     @property
@@ -131,7 +139,7 @@ class InputLimits:
         return clip
 
 
-def input_limits(u_limits, m, *, anti_windup="conditional", tracking_time=None, times=None):
+def input_limits(u_limits, m, *, anti_windup=None, tracking_time=None, times=None):
     """Read ``u_limits=(u_min, u_max)`` of :func:`~ctrlbounds.closed_loop` for `m` inputs.
 
     Parameters

@@ -122,7 +122,7 @@ def _stand_in(ctrl_sys):
 
 
 def closed_loop(plant, phi, ctrl, name=None, *, output=None, u_limits=None,
-                anti_windup="conditional", tracking_time=None, **kwargs):
+                anti_windup=None, tracking_time=None, **kwargs):
     """Closed loop of a plant, the eps-transform and a controller.
 
     Parameters
@@ -156,9 +156,9 @@ def closed_loop(plant, phi, ctrl, name=None, *, output=None, u_limits=None,
         number, a vector with one entry per input, a callable ``g(t)`` or
         a :class:`~ctrlbounds.Bound`; the plant receives
         ``min(max(u, u_min), u_max)`` (:mod:`ctrlbounds.engine.actuators`).
-    anti_windup : {"conditional", "back-calculation", None}, optional
+    anti_windup : {None, "conditional", "back-calculation"}, optional
         Anti-windup of a controller with states while a limit is active
-        (default conditional integration; see
+        (default None: the plain saturation of the demand; see
         :mod:`ctrlbounds.engine.actuators`).
     tracking_time : float, optional
         Tracking time ``T_t > 0`` of ``"back-calculation"``.
