@@ -45,6 +45,11 @@ class InputBound:
         The parts of the bound, in words and numbers.
     reason : str
         Why there is no bound (empty when there is one).
+
+    Examples
+    --------
+    >>> InputBound(None, False, (), "no certificate bounds eps").derivable
+    False
     """
 
     value: tuple

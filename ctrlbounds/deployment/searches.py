@@ -26,7 +26,9 @@ __all__ = ["SearchResult", "smallest_input_limit", "largest_sample_period"]
 
 @dataclass(frozen=True)
 class SearchResult:
-    """Result of :func:`smallest_input_limit` or :func:`largest_sample_period`.
+    """What a deployment search found, on what bracket.
+
+    Result of :func:`smallest_input_limit` or :func:`largest_sample_period`.
 
     ``float(result)`` is :attr:`value`.
 
@@ -54,6 +56,13 @@ class SearchResult:
     note : str
         How the search ended, in words (with the number of runs the solver
         gave up on inside the corridor: those count as not held, margin nan).
+
+    Examples
+    --------
+    >>> r = SearchResult("h", 0.2, (0.2, 0.25), (1e-4, 1.0), 0.1, 3,
+    ...                  ((0.1, True, 0.3), (0.2, True, 0.1), (0.25, False, 0.0)), "")
+    >>> float(r), r.margins()[1].tolist()
+    (0.2, [0.3, 0.1, 0.0])
     """
 
     quantity: str

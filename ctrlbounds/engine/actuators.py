@@ -77,6 +77,16 @@ class InputLimits:
     anti_windup : {None, "conditional", "back-calculation"}
     tracking_time : float or None
         ``T_t`` of back-calculation.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> plant = cb.linear_plant([[0.0]], [[1.0]], [[1.0]])
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> ctrl = cb.state_feedback([[0.0]], [[1.0]], [[1.0]], 1.0)
+    >>> limits = cb.closed_loop(plant, phi, ctrl, u_limits=(-0.5, 2.0)).spec.limits
+    >>> limits.at(3.0)
+    (array([-0.5]), array([2.]))
     """
 
     m: int

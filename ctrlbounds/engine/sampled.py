@@ -71,7 +71,7 @@ def _period(h, name="h"):
 
 @dataclass(frozen=True, eq=False)
 class SampledController:
-    """A controller run at the samples ``t_k = t_0 + k h`` with a zero-order hold.
+    """A controller run at ``t_k = t_0 + k h`` with a zero-order hold.
 
     Attributes
     ----------
@@ -80,6 +80,14 @@ class SampledController:
         ``dt = h`` or ``dt = True``).
     h : float
         The sampling period.
+
+    Examples
+    --------
+    >>> import control as ct, ctrlbounds as cb
+    >>> ctrl = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], inputs=["eps[0]"], outputs=["u[0]"])
+    >>> s = cb.sampled(ctrl, 0.1)
+    >>> s.h, s.discrete
+    (0.1, False)
     """
 
     controller: Any

@@ -70,25 +70,31 @@ def deployment_recipes(*, seed=0, horizon=HORIZON):
 
 
 def _search(job):
-    """Worker: both searches on one run."""
+    """Worker: one search (``"U"`` or ``"h"``) on one run; returns ``(name, kind, result, wall)``."""
     import ctrlbounds as cb
 
-    recipe, resolution, h_min = job
+    recipe, kind, resolution, h_min = job
     run = recipe.build()
     spec = run.clsys.spec
     start = time.perf_counter()
-    U = cb.smallest_input_limit(spec.plant, run.transform, spec.controller, run.T, f=run.f,
-                                x0=run.x0, resolution=resolution)
-    h = cb.largest_sample_period(spec.plant, run.transform, spec.controller, run.T, f=run.f,
-                                 x0=run.x0, resolution=resolution, h_min=h_min,
-                                 h_start=max(h_min, run.T / 1000))
-    unlimited = [v for v, _, _ in U.tried if np.isfinite(v)][0] / 1.05
-    return DeploymentRow(run.name, float(unlimited), float(U.value), float(U.bracket[0]),
+    if kind == "U":
+        result = cb.smallest_input_limit(spec.plant, run.transform, spec.controller, run.T,
+                                         f=run.f, x0=run.x0, resolution=resolution)
+    else:
+        result = cb.largest_sample_period(spec.plant, run.transform, spec.controller, run.T,
+                                          f=run.f, x0=run.x0, resolution=resolution,
+                                          h_min=h_min, h_start=max(h_min, run.T / 1000))
+    return run.name, kind, result, time.perf_counter() - start
+
+
+def _row(name, U, h, h_min, wall):
+    peak = [v for v, _, _ in U.tried if np.isfinite(v)][0] / 1.05
+    return DeploymentRow(name, float(peak), float(U.value), float(U.bracket[0]),
                          float(h.value), float(h.bracket[1]), float(h_min),
-                         U.simulations + h.simulations, time.perf_counter() - start)
+                         U.simulations + h.simulations, float(wall))
 
 
-def deployment_rows(*, seed=0, horizon=HORIZON, resolution=0.02, h_min=1e-3, jobs=1):
+def deployment_rows(*, seed=0, horizon=HORIZON, resolution=0.05, h_min=1e-3, jobs=1):
     """Both searches on every run of :data:`DEPLOYMENT_RUNS`.
 
     Parameters
@@ -96,19 +102,28 @@ def deployment_rows(*, seed=0, horizon=HORIZON, resolution=0.02, h_min=1e-3, job
     seed : int
     horizon : float
     resolution : float
-        Relative resolution of both bisections (default 2 %).
+        Relative resolution of both bisections (default 5 %, what
+        ``python -m ctrlbounds reproduce`` uses; ``docs/deployment.md``
+        quotes 2 %).
     h_min : float
         Smallest sampling period tried (default 1 ms).
     jobs : int
-        Worker processes.
+        Worker processes (the six searches are spread over them).
 
     Returns
     -------
     tuple of DeploymentRow
     """
-    jobs_in = [(recipe, resolution, h_min) for recipe in deployment_recipes(seed=seed,
-                                                                            horizon=horizon)]
+    recipes = deployment_recipes(seed=seed, horizon=horizon)
+    # slowest (Example 7) first, so that two workers balance
+    tasks = [(recipe, kind, resolution, h_min) for recipe in reversed(recipes)
+             for kind in ("U", "h")]
     if jobs == 1:
-        return tuple(_search(job) for job in jobs_in)
-    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
-        return tuple(pool.map(_search, jobs_in))
+        done = [_search(task) for task in tasks]
+    else:
+        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+            done = list(pool.map(_search, tasks))
+    found = {(name, kind): (result, wall) for name, kind, result, wall in done}
+    names = [name for name, kind, _, _ in done if kind == "U"]
+    return tuple(_row(name, found[name, "U"][0], found[name, "h"][0], h_min,
+                      found[name, "U"][1] + found[name, "h"][1]) for name in reversed(names))

@@ -29,6 +29,17 @@ class SaturationSummary:
         ``max |u|`` the controller asked for (before the limit).
     exit_while_saturated : bool
         The run left its corridor with a limit active at the exit instant.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> plant = cb.linear_plant([[0.0]], [[1.0]], [[1.0]], D=[[1.0]])
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> ctrl = cb.state_feedback([[0.0]], [[1.0]], [[1.0]], 2.0)
+    >>> clsys = cb.closed_loop(plant, phi, ctrl, u_limits=(-0.3, 0.3))
+    >>> s = cb.simulate(clsys, 2.0, x0=[0.5], f=0.1).saturation
+    >>> round(s.peak_demand[0], 4), s.exit_while_saturated
+    (2.1972, False)
     """
 
     fraction: tuple
