@@ -324,3 +324,19 @@ def test_certified_input_bound_output_feedback_and_refusals():
     unstable = ct.ss([[0.1]], [[1.0]], [[1.0]], [[0.0]], inputs=["eps[0]"], outputs=["u[0]"],
                      name="g")
     assert "not Hurwitz" in cb.certified_input_bound(unstable, PHI, 3.0, eps_bound=1.0).reason
+
+
+def test_sweep_simulates_limited_and_sampled_loops_case_by_case():
+    # the batch path knows neither limits nor sampling: such loops are simulated one by one
+    def build(p):
+        ctrl = eps_gain(2.0) if p["h"] == 0 else cb.sampled(eps_gain(2.0), p["h"])
+        return cb.closed_loop(linear_integrator(), PHI, ctrl, u_limits=(-p["U"], p["U"])), [20.2]
+
+    res = cb.sweep(build, {"U": [0.3, 2.0], "h": [0.0, 0.05]}, 2.0, f=0.5, sampler="grid",
+                   progress=False)
+    for i in range(len(res)):
+        case = res.case(i)
+        clsys, x0 = build(case.params)
+        resp = cb.simulate(clsys, 2.0, x0=x0, f=0.5, on_exit="return", method="Radau")
+        assert case.inside == resp.inside
+        np.testing.assert_allclose(case.min_margin, resp.min_margin, rtol=1e-5, atol=1e-7)

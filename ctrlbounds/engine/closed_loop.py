@@ -78,8 +78,13 @@ class ClosedLoopSpec:
 
     @property
     def fusable(self):
-        """True when plant and controller are matrices (the fast and batched paths apply)."""
-        return self.model is not None and self.law is not None
+        """True when plant and controller are matrices (the fast and batched paths apply).
+
+        Input limits and a sampled controller need the generic loop (and
+        :func:`~ctrlbounds.sweep` then simulates case by case).
+        """
+        return (self.model is not None and self.law is not None and self.limits is None
+                and not self.sampled)
 
     @property
     def path(self):
@@ -99,7 +104,7 @@ class ClosedLoopSpec:
             ctrl = controller_dynamics(self.controller, plant, params=params,
                                        discrete=self.discrete)
             return EpsLoop(plant, self.transform, ctrl, limits=self.limits)
-        if self.fusable and not (generic or self.limits is not None or self.sampled):
+        if self.fusable and not generic:
             return FusedLoop(self)
         return EpsLoop(self.plant_dynamics, self.transform, self.controller_dynamics,
                        limits=self.limits)
