@@ -237,11 +237,13 @@ class EpsLoop(_Layout):
         n = noise.sample(t) if noise is not None else None
         m = self.plant.m
         demand, applied = np.empty((m, t.size)), np.empty((m, t.size))
+        current = [None]
+        control = self.actuated_control(None if n is None else (lambda s: current[0]))
         for j in range(t.size):
-            tj = float(t[j])
-            control = self.actuated_control(None if n is None else (lambda s, j=j: n[:, j]))
-            demand[:, j], applied[:, j], _ = control(tj, x[:, j], y[:, j], eps[:, j], xi[:, j],
-                                                     f[:, j])
+            if n is not None:
+                current[0] = n[:, j]
+            demand[:, j], applied[:, j], _ = control(float(t[j]), x[:, j], y[:, j], eps[:, j],
+                                                     xi[:, j], f[:, j])
         return x, y, demand, applied, eps, xi
 
     def actuated_control(self, noise=None):

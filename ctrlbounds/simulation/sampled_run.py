@@ -33,7 +33,6 @@ exit as a terminal event, restarting at every breakpoint.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 from scipy.optimize import brentq
 
 from ..blocks.transform_block import _saturated_inverse, saturation_limit
@@ -102,6 +101,7 @@ def expm_batch(Z):
 
     Examples
     --------
+    >>> import scipy.linalg
     >>> Z = np.array([[[0.0, 1.0], [-2.0, -3.0]]]) * 0.7
     >>> bool(np.allclose(expm_batch(Z)[0], scipy.linalg.expm(Z[0]), rtol=1e-13, atol=1e-15))
     True
@@ -245,7 +245,7 @@ def _run_exact(prop, sampler, T, X0, xi0, samples, ends, q):
     knot at once, and the first knot outside ends the run (the exit located
     by :func:`_locate` between it and the knot before).
     """
-    phi, band, signal = prop.phi, prop.band, prop.signal
+    band, signal = prop.band, prop.signal
     cuts = np.concatenate([signal.breakpoints(T[0], T[-1]), band.breakpoints(T[0], T[-1])])
     knots, first = knot_grid(samples, T, ends, cuts[(cuts > T[0]) & (cuts < T[-1])])
     prop.times = knots

@@ -214,7 +214,11 @@ def simulate(clsys, T, x0, f=None, *, measurement_noise=None, params=None, metho
     The response's ``path`` is ``"matrix"`` when plant and controller are
     matrices (ctrlbounds' blocks, ``ct.ss``/``ct.tf``) and ``"functions"``
     when the user's functions are called; both integrate the same
-    equations (:mod:`ctrlbounds.engine.loop`).  ``drift`` is
+    equations (:mod:`ctrlbounds.engine.loop`).  A sampled controller
+    (:func:`~ctrlbounds.sampled`, or a discrete-time one) runs on
+    :mod:`ctrlbounds.simulation.sampled_run` (``path`` ``"sampled-exact"``
+    for linear plants, ``"sampled-stepper"`` otherwise); input limits and
+    measurement noise use the functions path.  ``drift`` is
     ``|h(t, x) - Phi(eps, t)|`` for a plant with a nonlinear output, zero
     otherwise.
 
