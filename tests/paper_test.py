@@ -59,8 +59,17 @@ def test_command_succeeds_and_prints_tables(reproduction):
 def test_command_writes_every_file(reproduction):
     out, proc = reproduction
     assert proc.returncode == 0, proc.stderr
-    expected = {f"{name}.png" for name in figures.FIGURE_NAMES} | {"summary.csv", "gamma.csv"}
+    expected = {f"{name}.png" for name in figures.FIGURE_NAMES} | {"summary.csv", "gamma.csv",
+                                                                  "deployment.csv"}
     assert {path.name for path in out.iterdir()} == expected
+    with (out / "deployment.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [row["run"] for row in rows] == ["ex5_2_9_noise", "ex5_2_9_f0", "ex7_nominal"]
+    for row in rows:   # each search's bracket: the value held, the other end failed
+        assert float(row["U_failed"]) < float(row["smallest_U"]) <= 1.05 * float(row["peak_u"])
+        h = float(row["largest_h"])
+        assert np.isnan(h) or h < float(row["h_failed"])
+    assert "Deployment (simulated)" in proc.stdout
     for name in figures.FIGURE_NAMES:
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
