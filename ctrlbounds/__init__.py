@@ -19,6 +19,7 @@ Layers (lower ones never import higher ones; ``tests/layout_test.py`` checks it)
 - :mod:`ctrlbounds.simulation` -- disturbance signals and the exit-aware simulator;
 - :mod:`ctrlbounds.lmi` -- the certificates (LMIs) of Theorems 2-4;
 - :mod:`ctrlbounds.sweeps` -- sweeps over uncertainty boxes, vectorized over cases;
+- :mod:`ctrlbounds.deployment` -- the input limit and sampling period a design needs;
 - :mod:`ctrlbounds.paper` -- the paper's examples and figures.
 """
 
@@ -51,12 +52,13 @@ from .blocks import (
     state_feedback,
     transform_system,
 )
-from .engine import BlockError, closed_loop
+from .engine import BlockError, InputLimits, SampledController, closed_loop, sampled
 from .simulation import (
     ConstantSignal,
     CorridorExit,
     CorridorResponse,
     DisturbanceJumpWarning,
+    SaturationSummary,
     SimulationOptions,
     FunctionSignal,
     MapSignal,
@@ -68,7 +70,14 @@ from .simulation import (
     saturate,
     simulate,
 )
-from .plotting import plot_corridor, plot_response
+from .plotting import plot_corridor, plot_response, plot_saturation, plot_tradeoff
+from .deployment import (
+    InputBound,
+    SearchResult,
+    certified_input_bound,
+    largest_sample_period,
+    smallest_input_limit,
+)
 from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
 from . import lmi
 
@@ -93,6 +102,10 @@ __all__ = [
     "check_conditions",
     "eps_transform",
     "closed_loop",
+    "sampled",
+    "SampledController",
+    "InputLimits",
+    "SaturationSummary",
     "linear_plant",
     "output_feedback",
     "relative_degree_feedback",
@@ -116,6 +129,13 @@ __all__ = [
     "simulate",
     "plot_corridor",
     "plot_response",
+    "plot_saturation",
+    "plot_tradeoff",
+    "SearchResult",
+    "InputBound",
+    "certified_input_bound",
+    "largest_sample_period",
+    "smallest_input_limit",
     "Choice",
     "Interval",
     "SweepCase",

@@ -27,6 +27,8 @@ ROOMS = {
     "simulation": {"engine", "blocks", "models", "transforms", "corridors", "integrators"},
     "sweeps": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
                "integrators", "lmi"},
+    "deployment": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
+                   "integrators"},
     "plotting": {"simulation", "corridors", "transforms"},
 }
 
