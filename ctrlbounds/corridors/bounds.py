@@ -300,7 +300,7 @@ class FunctionBound(Bound):
         returns the wrong shape, it is called once per time (slower).
     derivative : callable, optional
         ``dg/dt`` with the same conventions.  Without it the derivative is
-        :func:`central_difference`: ``(g(t+h) - g(t-h)) / (2h)`` with
+        :func:`~ctrlbounds.corridors.bounds.central_difference`: ``(g(t+h) - g(t-h)) / (2h)`` with
         ``h = eps**(1/3) * max(1, |t|)`` (error ``h**2 |g'''| / 6``: about
         ``1e-10`` relative for smooth ``g`` near ``t = 0``, growing like
         ``t**2``), one-sided within ``h`` of a kink; `func` must then also

@@ -70,7 +70,7 @@ class ClosedLoopSpec:
         return "matrix" if self.fusable else "functions"
 
     def loop(self, params=None):
-        """The right-hand side builder: a :class:`FusedLoop` or an :class:`EpsLoop`.
+        """The right-hand side builder: a :class:`~ctrlbounds.engine.loop.FusedLoop` or an :class:`~ctrlbounds.engine.loop.EpsLoop`.
 
         With `params` (python-control's parameters, over the blocks' own),
         the blocks are read again with them and the functions path is used.
