@@ -1,0 +1,1 @@
+"""Maintainer tools (not part of the public API): notebook outputs."""
