@@ -18,7 +18,35 @@ BOUND_STYLE = {"color": "tab:green", "linewidth": 1.0}
 
 
 def plot_corridor(ax, t, lower, upper, *, label="corridor"):
-    """Shade the corridor ``lower < y < upper`` over `t` on `ax` and draw its bounds."""
+    """Shade the corridor ``lower < y < upper`` over `t` on `ax`.
+
+    Its two bounds are drawn as lines.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    t : (M,) array_like
+    lower, upper : (M,) array_like
+        The bounds at the times `t`.
+    label : str, optional
+        Legend label of the shaded band.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        `ax`.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> corridor = cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0)
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> fig, ax = plt.subplots()
+    >>> ax = cb.plot_corridor(ax, t, corridor.lower(t)[0], corridor.upper(t)[0])
+    >>> len(ax.lines), len(ax.collections)                    # two bounds, one shaded band
+    (2, 1)
+    >>> plt.close(fig)
+    """
     ax.fill_between(t, lower, upper, label=label, **CORRIDOR_STYLE)
     ax.plot(t, lower, **BOUND_STYLE)
     ax.plot(t, upper, **BOUND_STYLE)
@@ -52,6 +80,17 @@ def plot_response(responses, signals=("y",), *, labels=None, axes=None, title=No
     Returns
     -------
     numpy.ndarray of Axes
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> A, B, L = [[0.0]], [[1.0]], [[1.0]]
+    >>> clsys = cb.closed_loop(cb.linear_plant(A, B, L), cb.eps_transform(cb.Corridor(-1.0, 1.0)),
+    ...                        cb.state_feedback(A, B, L, K=2.0))
+    >>> axes = cb.plot_response(cb.simulate(clsys, 2.0, x0=[0.5]), signals=("y", "u"))
+    >>> axes.shape
+    (2,)
+    >>> plt.close("all")
     """
     import matplotlib.pyplot as plt
 

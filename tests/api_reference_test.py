@@ -68,7 +68,7 @@ def documented_parameters(body):
     for line in body.splitlines():
         if line and not line.startswith(" "):
             head = line.split(" : ")[0]
-            names.update(n.strip().lstrip("*") for n in head.split(","))
+            names.update(n.strip().lstrip("*") for n in head.split(",") if n.strip())
     return names
 
 

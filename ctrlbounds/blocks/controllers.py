@@ -42,7 +42,9 @@ def _gain(name, K, v):
 
 
 def state_feedback(A, B, L, K, *, name="ctrl"):
-    """Theorem 2's state feedback (2_6): ``u = -(LB)^-1 [L A x + K eps]``.
+    """Theorem 2's state feedback ``u = -(LB)^-1 [LAx + K eps]``.
+
+    This is the law (2_6) of the paper.
 
     With it the eps-dynamics become (2_8a):
     ``eps' = (dPhi/deps)^-1 (-K eps + L D f - dPhi/dt)``.
@@ -69,6 +71,17 @@ def state_feedback(A, B, L, K, *, name="ctrl"):
     ValueError
         If ``L B`` is not square or is singular (relative degree above one:
         use :func:`~ctrlbounds.relative_degree_feedback`).
+
+    Examples
+    --------
+    Example 5's law, ``u = -(LB)^-1 (L A x + K eps)`` with ``LB = 2``, ``LA = [2, 5]``:
+
+    >>> A, B, L = [[0, 1], [1, 2]], [[0], [1]], [[1, 2]]
+    >>> ctrl = cb.state_feedback(A, B, L, K=1.0)
+    >>> ctrl.input_labels
+    ['x[0]', 'x[1]', 'eps[0]']
+    >>> ctrl.output(0.0, [], [2.0, 1.0, 1.0])     # -(2*2 + 5*1 + 1*1) / 2
+    array([-5.])
     """
     A = as_matrix("A", A)
     n = A.shape[0]
@@ -110,6 +123,14 @@ def output_feedback(K1, K2, gamma=1.0, *, name="ctrl"):
     -------
     control.NonlinearIOSystem
         Inputs ``y[0..v-1], eps[0..v-1]``; outputs ``u[0..m-1]``; attribute ``law``.
+
+    Examples
+    --------
+    >>> ctrl = cb.output_feedback([[0.0]], [[-2.0]], gamma=10.0)
+    >>> ctrl.input_labels, ctrl.output_labels
+    (['y[0]', 'eps[0]'], ['u[0]'])
+    >>> ctrl.output(0.0, [], [0.3, 0.5])        # u = K1 y + gamma K2 eps
+    array([-10.])
     """
     K1 = as_matrix("K1", K1)
     m, v = K1.shape

@@ -50,7 +50,7 @@ def _build(model, name, with_state_outputs):
 
 
 def linear_plant(A, B, L, D=None, *, name="plant", measured_state=True):
-    """Linear plant ``x' = A x + B u + D f, y = L x`` of (2_4) and (6_2).
+    """Linear plant ``x' = A x + B u + D f, y = L x``, (2_4), (6_2).
 
     Parameters
     ----------
@@ -108,6 +108,16 @@ def sector_plant(A, B, L, D=None, *, G, nonlinearity, sector=1.0, name="plant"):
     control.NonlinearIOSystem
         Inputs ``u[i], f[j]``; outputs ``y[k]`` (the state is unmeasured in
         (5_1)); attribute ``model``.
+
+    Examples
+    --------
+    >>> plant = cb.sector_plant(A=[[0.0, 1.0], [-1.0, -1.0]], B=[[0.0], [1.0]],
+    ...                         L=[[1.0, 1.0]], G=[[0.0], [1.0]],
+    ...                         nonlinearity=lambda x, t: np.sin(x[:1]))
+    >>> plant.input_labels, plant.output_labels
+    (['u[0]'], ['y[0]'])
+    >>> plant.dynamics(0.0, [np.pi / 2, 0.0], [0.0])   # A x + G sin(x_0): 1 - pi/2
+    array([ 0.        , -0.57079633])
     """
     model = PlantModel(A, B, L, D, G=G, nonlinearity=nonlinearity, sector=sector)
     x0 = np.zeros(model.n)

@@ -132,6 +132,14 @@ def relative_degree_feedback(nominal, K, mu, a, *, name="ctrl"):
         with ``R(p)`` not Hurwitz (the filter divides by ``R``: the paper
         omits this assumption, ERRATA.md 15), or a `mu`, `a` pair whose
         polynomial is not Hurwitz.
+
+    Examples
+    --------
+    Example 7's filter for the nominal model ``1/(p + 1)^3``:
+
+    >>> ctrl = cb.relative_degree_feedback(ct.tf([1], [1, 3, 3, 1]), 3.0, 0.01, 0.1)
+    >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
+    (['eps[0]'], ['u[0]'], 3)
     """
     K = as_positive("K", K)
     mu = as_positive("mu", mu)

@@ -175,6 +175,23 @@ class Bound(abc.ABC):
     shape ``(size,) + t.shape``.  A bound with kinks (continuous, not C1)
     also overrides :meth:`breakpoints`; composites return the union of
     their parts'.
+
+    Examples
+    --------
+    A user bound ``g(t) = 1 + t^2`` (one channel) subclasses ``Bound``:
+
+    >>> class Parabola(cb.Bound):
+    ...     size = 1
+    ...     def value(self, t):
+    ...         return 1.0 + np.asarray(t, dtype=float)[None] ** 2
+    ...     def derivative(self, t):
+    ...         return 2.0 * np.asarray(t, dtype=float)[None]
+    >>> g = Parabola()
+    >>> g.value(2.0), g.derivative([0.0, 1.0])
+    (array([5.]), array([[0., 2.]]))
+    >>> corridor = cb.Corridor(-g.value(0.0), g)    # -1 < y < 1 + t^2
+    >>> corridor.upper(3.0)
+    array([10.])
     """
 
     size: int = 1

@@ -118,6 +118,14 @@ def exp_decay(amplitude, rate, offset=0.0):
     rate : float
         Decay rate ``k >= 0`` (a negative rate gives an unbounded bound,
         which violates the assumptions of (2_20)).
+
+    Examples
+    --------
+    >>> g = cb.exp_decay(2.0, 0.5, offset=0.1)
+    >>> g.value([0.0, 2.0])                     # 2 e^{-t/2} + 0.1
+    array([[2.1       , 0.83575888]])
+    >>> g.derivative(0.0)
+    array([-1.])
     """
     return _ExpDecay(
         as_finite_scalar("amplitude", amplitude),
@@ -129,9 +137,21 @@ def exp_decay(amplitude, rate, offset=0.0):
 def funnel(g0, g_inf, rate):
     """Exponential funnel (2_9), ``(g0 - g_inf) e^{-rate t} + g_inf``.
 
+    Parameters
+    ----------
+    g0 : float
+        The value at ``t = 0``.
+    g_inf : float
+        The limit as ``t -> inf``.
+    rate : float
+        Decay rate ``k >= 0`` of (2_9).
+
+    Returns
+    -------
+    Bound
+
     Examples
     --------
-    >>> import ctrlbounds as cb
     >>> g = cb.funnel(4.01, 0.1, 0.5)
     >>> float(g.value(0.0)[0])
     4.01
@@ -145,6 +165,26 @@ def sinusoid(amplitude, frequency, offset=0.0, *, cos=False):
     """Bound ``amplitude * sin(frequency t) + offset`` (or ``cos``).
 
     The corridor function (2_11) is ``sinusoid(g0, k, g0 + g_inf)``.
+
+    Parameters
+    ----------
+    amplitude, offset : float
+    frequency : float
+        Angular frequency (rad per unit of time), ``>= 0``.
+    cos : bool, optional
+        Use ``cos`` instead of ``sin`` (default False).
+
+    Returns
+    -------
+    Bound
+
+    Examples
+    --------
+    >>> g = cb.sinusoid(1.0, 2.0, offset=3.0)   # sin(2t) + 3
+    >>> g.value(0.0), g.derivative(0.0)
+    (array([3.]), array([2.]))
+    >>> cb.sinusoid(1.0, 2.0, cos=True).value(0.0)
+    array([1.])
     """
     return _Sinusoid(
         as_finite_scalar("amplitude", amplitude),
@@ -215,6 +255,16 @@ def scaled_corridor(g, r_low, r_up, *, check_times=None):
         ``0 < r_low < r_up``.
     check_times : array_like, optional
         As in :class:`Corridor`; also where a sign change of ``g`` is looked for.
+
+    Examples
+    --------
+    Example 2's corridor ``0.8 g(t) < y < g(t)`` with the funnel (2_9):
+
+    >>> corridor = cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0)
+    >>> corridor.lower(0.0), corridor.upper(0.0)
+    (array([3.208]), array([4.01]))
+    >>> cb.scaled_corridor(-1.0, 0.8, 1.0).lower(0.0)      # g < 0: the bounds turn around
+    array([-1.])
     """
     r_low = as_finite_scalar("r_low", r_low)
     r_up = as_finite_scalar("r_up", r_up)
@@ -284,6 +334,27 @@ def corridor_5_11(g0, *, g1=0.1, g2=2.0, g3=-0.2, g4=None, g5=0.8, rate=0.5,
     the paper's defaults ``g1 = 0.1, g2 = 2, g3 = -0.2, g4 = g0 - 0.1,
     g5 = 0.8, k = 0.5``; the paper takes ``g0 = |y(0)| + 0.01``.  The
     paper's ``k`` is the keyword ``rate``.
+
+    Parameters
+    ----------
+    g0 : float
+        The corridor's starting value.
+    g1, g2, g3, g4, g5 : float, optional
+        The constants of (5_11) (``g4 = None`` means ``g0 - 0.1``).
+    rate : float, optional
+        The paper's ``k >= 0``.
+    check_times : array_like, optional
+        As in :class:`Corridor`.
+
+    Returns
+    -------
+    Corridor
+
+    Examples
+    --------
+    >>> corridor = cb.corridor_5_11(2.0)        # g0 = 2, the paper's other constants
+    >>> corridor.lower(0.0), corridor.upper(0.0)
+    (array([-0.2,  1.8]), array([2. , 1.9]))
     """
     g0 = as_finite_scalar("g0", g0)
     g1, g2, g3, g5 = (

@@ -119,7 +119,7 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None):
     -------
     control.InterconnectedSystem
         Inputs ``f[j]``; outputs ``y[k]``, ``u[i]``, ``eps[k]``; attribute
-        ``spec`` (:class:`ClosedLoopSpec`).
+        ``spec`` (:class:`~ctrlbounds.engine.ClosedLoopSpec`).
 
     Raises
     ------

@@ -49,9 +49,25 @@ _LINEAR_RTOL = 1e-12
 
 
 class BlockError(ValueError):
-    """A user block's function raised, or returned a wrong or non-finite value.
+    """A user block's function raised or returned a bad value.
+
+    It raised, or returned a value of the wrong shape or a non-finite one.
 
     The message names the block, the function, the time and the state.
+
+    Examples
+    --------
+    A user controller that returns NaN is named in the error:
+
+    >>> plant = ct.nlsys(lambda t, x, u, p: [u[0]], lambda t, x, u, p: [x[0]], states=1,
+    ...                  inputs=["u[0]"], outputs=["y[0]"], name="plant")
+    >>> bad = ct.nlsys(None, lambda t, x, u, p: [-u[0] if t < 0.5 else np.nan],
+    ...                inputs=["eps[0]"], outputs=["u[0]"], name="bad")
+    >>> clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(-1.0, 1.0)), bad)
+    >>> cb.simulate(clsys, 1.0, x0=[0.0])
+    Traceback (most recent call last):
+        ...
+    ctrlbounds.engine.systems.BlockError: the output u of the controller 'bad' returned a non-finite value [nan] at t=..., state []
     """
 
 

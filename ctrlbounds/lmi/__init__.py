@@ -1,4 +1,4 @@
-"""Certificates: the LMIs of Theorems 2, 3 and 4, solved with cvxpy.
+"""Certificates: the LMIs of Theorems 2, 3 and 4 (cvxpy).
 
 A design that looks good in one simulation is not yet guaranteed.  This
 module states the paper's sufficient conditions as semidefinite programs,

@@ -66,6 +66,15 @@ def map_status(cvxpy_status):
     still has to pass the numpy check.  Unknown strings (a future cvxpy)
     map to ``"solver_error"``, never to ``"feasible"``.
 
+    Parameters
+    ----------
+    cvxpy_status : str
+        ``problem.status`` after a cvxpy solve.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> map_status("optimal_inaccurate"), map_status("infeasible")
@@ -121,6 +130,14 @@ class Certificate:
     objective : str
         What ``beta`` (and ``P``) are: e.g. ``"min beta (rtol 0.01)"`` --
         within 1 % of the smallest -- or ``"feasibility"`` (any solution).
+
+    Examples
+    --------
+    >>> cert = cb.lmi.theorem2(K=1.0, alpha=0.5)
+    >>> cert.feasible, cert.status, cert.theorem
+    (True, 'feasible', 'LMI_Th02')
+    >>> round(cert.beta, 3), cert.slack > 0      # beta_min = 1/(4 (K - alpha)) = 0.5
+    (0.5, True)
     """
 
     feasible: bool

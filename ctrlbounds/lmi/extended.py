@@ -38,7 +38,9 @@ __all__ = ["ExtendedSystem", "extended_matrices"]
 
 @dataclass(frozen=True, eq=False)
 class ExtendedSystem:
-    """``A_e, G_e, D_e`` of (5_4) and ``E = [I 0]`` at one theta (frozen).
+    """``A_e, G_e, D_e`` of (5_4) and ``E = [I 0]`` at one theta.
+
+    Frozen.
 
     Attributes
     ----------
@@ -50,6 +52,13 @@ class ExtendedSystem:
     theta : (v,) ndarray
     sector : float
         ``C`` of ``|phi(x, t)| <= C |x|`` (the model's ``sector``).
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> ext = cb.lmi.extended_matrices(plant, 0.0, -1.0, 0.0, -1.0, [2.0])
+    >>> ext.E, ext.A_e.shape, ext.theta
+    (array([[1., 0.]]), (2, 2), array([2.]))
     """
 
     A_e: np.ndarray
@@ -90,7 +99,9 @@ def _blocks(model, K1, K2, T1, T2, theta, sign):
 
 
 def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)"):
-    """Matrices ``A_e, G_e, D_e`` of the extended system (5_4) at one theta.
+    """Matrices ``A_e, G_e, D_e`` of the extended system (5_4).
+
+    At one theta point.
 
     Parameters
     ----------
@@ -116,9 +127,8 @@ def extended_matrices(plant, K1, K2, T1, T2, theta, *, convention="(2_8)"):
     --------
     A one-state plant with ``T2 = a + LBK1`` makes ``A_e`` triangular:
 
-    >>> from ctrlbounds.blocks.models import PlantModel
     >>> from ctrlbounds.lmi import extended_matrices
-    >>> pm = PlantModel(A=[[-1.0]], B=[[1.0]], L=[[1.0]], D=None)
+    >>> pm = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])
     >>> ext = extended_matrices(pm, 0.0, -1.0, 0.0, -1.0, [2.0])
     >>> ext.A_e.tolist()
     [[-1.0, -1.0], [0.0, -2.0]]

@@ -76,6 +76,16 @@ class InvarianceCertificate:
     slack : float or None
         Smallest margin of the four conditions (numpy).
     solver, solver_status : str or None
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> args = (plant, 0.0, -1.0, 0.0, -1.0, [1.0], [3.0], 0.5)    # K1, K2, T1, T2, box, alpha
+    >>> inv = cb.lmi.certify_invariance(*args, n_bound=[2.0], fe_bound=1e-3, x_e0=[0.1, 0.1])
+    >>> inv.feasible, bool(inv.V0 <= 1), bool(inv.n_hat[0] <= 2.0)
+    (True, True, True)
+    >>> cb.lmi.certify_invariance(*args, n_bound=[2.0], fe_bound=100.0, x_e0=[0.1, 0.1]).status
+    'infeasible'
     """
 
     feasible: bool
@@ -111,7 +121,9 @@ class InvarianceCertificate:
 def certify_invariance(plant, K1, K2, T1, T2, theta_min, theta_max, alpha, *, n_bound,
                        fe_bound, x_e0, convention="(2_8)", margin=DEFAULT_MARGIN,
                        solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK, solver_options=None):
-    """Decide whether a quadratic V keeps the state in the theta box for all time.
+    """Certify that a quadratic V keeps the state in the theta box.
+
+    For all time.
 
     Parameters
     ----------
@@ -135,6 +147,16 @@ def certify_invariance(plant, K1, K2, T1, T2, theta_min, theta_max, alpha, *, n_
     Returns
     -------
     InvarianceCertificate
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> args = (plant, 0.0, -1.0, 0.0, -1.0, [1.0], [3.0], 0.5)    # K1, K2, T1, T2, box, alpha
+    >>> inv = cb.lmi.certify_invariance(*args, n_bound=[2.0], fe_bound=1e-3, x_e0=[0.1, 0.1])
+    >>> inv.feasible, bool(inv.V0 <= 1), bool(inv.n_hat[0] <= 2.0)
+    (True, True, True)
+    >>> cb.lmi.certify_invariance(*args, n_bound=[2.0], fe_bound=100.0, x_e0=[0.1, 0.1]).status
+    'infeasible'
     """
     import cvxpy as cp
 

@@ -43,7 +43,16 @@ __all__ = ["CertifiedRegion", "box_vertices", "certified_region"]
 
 
 def box_vertices(theta_min, theta_max):
-    """The ``2^v`` vertices of the box ``[theta_min, theta_max]``, ``(2^v, v)``.
+    """The ``2^v`` vertices of the box ``[theta_min, theta_max]``.
+
+    Parameters
+    ----------
+    theta_min, theta_max : (v,) array_like
+        Opposite corners, ``theta_min <= theta_max``, finite.
+
+    Returns
+    -------
+    (2^v, v) ndarray
 
     Examples
     --------
@@ -93,6 +102,13 @@ class CertifiedRegion:
         The smallest ``s`` found *not* certified (the bisection's upper end).
     history : tuple of (float, str, str)
         Every ``(s, status, stage)`` tried, in order.
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> region = cb.lmi.certified_region(plant, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1, scale_max=4.0)
+    >>> region.feasible, region.capped, region.theta_max     # still certified at the cap
+    (True, True, array([8.]))
     """
 
     feasible: bool
@@ -158,7 +174,9 @@ def certified_region(plant, K1, K2, T1, T2, theta_min, alpha, *, theta_ref=None,
                      optimize_T=False, convention="(2_8)", scale_max=1e4, growth=4.0, rtol=0.02,
                      margin=DEFAULT_MARGIN, solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK,
                      solver_options=None):
-    """Largest box ``[theta_min, s theta_ref]`` on which (5_Th2) holds with one P.
+    """Largest box ``[theta_min, s theta_ref]`` certified with one P.
+
+    (5_Th2) holds with one P at its vertices.
 
     Parameters
     ----------
@@ -197,6 +215,13 @@ def certified_region(plant, K1, K2, T1, T2, theta_min, alpha, *, theta_ref=None,
     A box counts as certified only with status ``"feasible"``; an
     inaccurate or failed solve counts as not certified (conservative) and
     is recorded in ``history``.
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> region = cb.lmi.certified_region(plant, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1, scale_max=4.0)
+    >>> region.feasible, region.capped, region.theta_max     # still certified at the cap
+    (True, True, array([8.]))
     """
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     optimize_T = bool(optimize_T)

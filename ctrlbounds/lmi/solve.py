@@ -47,7 +47,19 @@ _SOLVER_OPTIONS = {
 
 
 class SolverUnavailableError(ImportError):
-    """The requested solver is known to cvxpy but not installed."""
+    """The requested solver is known to cvxpy but not installed.
+
+    Examples
+    --------
+    A solver that cvxpy knows but that is not installed (MOSEK, say) raises it:
+
+    >>> try:
+    ...     solver = cb.lmi.check_solver("MOSEK")
+    ... except cb.lmi.SolverUnavailableError:
+    ...     solver = "CLARABEL"                               # the default, always installed
+    >>> solver in ("MOSEK", "CLARABEL"), issubclass(cb.lmi.SolverUnavailableError, ImportError)
+    (True, True)
+    """
 
 
 def _cvxpy():
@@ -64,6 +76,11 @@ def sdp_solvers():
     """Names of the cvxpy solvers that accept semidefinite constraints.
 
     Installed or not; see ``cvxpy.installed_solvers()`` for what is installed.
+
+    Examples
+    --------
+    >>> "CLARABEL" in cb.lmi.sdp_solvers(), "OSQP" in cb.lmi.sdp_solvers()
+    (True, False)
     """
     from cvxpy.reductions.solvers.defines import SOLVER_MAP_CONIC
 
@@ -95,6 +112,15 @@ def check_solver(solver, name="solver"):
         (e.g. ``"OSQP"``, ``"HIGHS"``).
     SolverUnavailableError
         If the solver is known but not installed.
+
+    Examples
+    --------
+    >>> cb.lmi.check_solver("clarabel")
+    'CLARABEL'
+    >>> cb.lmi.check_solver("OSQP")
+    Traceback (most recent call last):
+        ...
+    ValueError: solver='OSQP' cannot solve semidefinite programs; use one of ...
     """
     cp = _cvxpy()
     if not isinstance(solver, str):

@@ -33,7 +33,9 @@ EPS_CAP = 700.0
 
 @dataclass(frozen=True, eq=False)
 class SubCorridor:
-    """Certified sub-corridor ``Phi(-N^-, t) <= y <= Phi(N^+, t)`` on a time grid (frozen).
+    """Certified sub-corridor ``Phi(-N^-, t) <= y <= Phi(N^+, t)``.
+
+    On a time grid (frozen).
 
     Attributes
     ----------
@@ -48,6 +50,15 @@ class SubCorridor:
         there the box certifies nothing at that time.
     theta_max : (v,) ndarray or None
         The box's upper corner (None if built from ``n``).
+
+    Examples
+    --------
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> sub = cb.lmi.sub_corridor(phi, [0.0, 1.0], theta_max=4.0)
+    >>> sub.lower, sub.upper                     # Phi(-+N): N = 2 arccosh(sqrt(2))
+    (array([[-0.70710678, -0.70710678]]), array([[0.70710678, 0.70710678]]))
+    >>> sub.all_covered, sub.min_n()
+    (True, array([1.76274717]))
     """
 
     t: np.ndarray
@@ -79,7 +90,9 @@ class SubCorridor:
 
 @dataclass(frozen=True, eq=False)
 class ThetaBounds:
-    """Range of ``theta(eps=0, t) = 1/deps(0, t)`` over a time grid (frozen).
+    """Range of ``theta(0, t) = 1/deps(0, t)`` on a time grid.
+
+    Frozen; ``theta`` is taken at ``eps = 0``.
 
     Attributes
     ----------
@@ -88,6 +101,15 @@ class ThetaBounds:
     need : (v,) ndarray
         ``max_t theta_i(0, t)``: a box must reach it to cover ``eps = 0``
         at every time (for the logistic transform, ``4 / min_t width``).
+
+    Examples
+    --------
+    For the logistic transform ``theta(0, t) = 4 / width(t)``:
+
+    >>> phi = cb.eps_transform(cb.reference_corridor(0.0, cb.funnel(2.0, 0.5, 1.0)))
+    >>> bounds = cb.lmi.theta_bounds(phi, np.linspace(0.0, 10.0, 101))
+    >>> bounds.floor, bounds.need                # widths 4 at t = 0, 1.000136 at t = 10
+    (array([1.]), array([3.99945528]))
     """
 
     floor: np.ndarray
@@ -105,7 +127,9 @@ def _theta(phi, eps, t):
 
 
 def theta_bounds(phi, t):
-    """``min_t`` and ``max_t`` of ``1/deps(0, t)`` per channel on a time grid.
+    """``min_t`` and ``max_t`` of ``1/deps(0, t)`` on a time grid.
+
+    Per channel.
 
     Parameters
     ----------
@@ -117,6 +141,15 @@ def theta_bounds(phi, t):
     Returns
     -------
     ThetaBounds
+
+    Examples
+    --------
+    For the logistic transform ``theta(0, t) = 4 / width(t)``:
+
+    >>> phi = cb.eps_transform(cb.reference_corridor(0.0, cb.funnel(2.0, 0.5, 1.0)))
+    >>> bounds = cb.lmi.theta_bounds(phi, np.linspace(0.0, 10.0, 101))
+    >>> bounds.floor, bounds.need                # widths 4 at t = 0, 1.000136 at t = 10
+    (array([1.]), array([3.99945528]))
     """
     t = as_time_grid("t", t)
     th0 = _theta(phi, np.zeros((phi.v, t.size)), t)
@@ -144,7 +177,7 @@ def _side(phi, theta_max, t, sign, iterations):
 
 
 def sub_corridor(phi, t, *, theta_max=None, n=None, theta_min=None, iterations=60):
-    """Sub-corridor ``Y_alpha`` of Theorem 1 from a bound ``N`` or a theta box.
+    """Sub-corridor ``Y_alpha`` of Theorem 1 from ``N`` or a theta box.
 
     Parameters
     ----------

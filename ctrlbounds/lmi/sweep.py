@@ -27,7 +27,9 @@ __all__ = ["ThetaSweep", "theta_sweep"]
 
 @dataclass(frozen=True, eq=False)
 class ThetaSweep:
-    """(5_Th2) solved at ``theta = s theta_min`` for each ``s`` (frozen).
+    """(5_Th2) solved at ``theta = s theta_min`` for each ``s``.
+
+    Frozen.
 
     Attributes
     ----------
@@ -45,6 +47,15 @@ class ThetaSweep:
         The objective asked for.
     reached : tuple of str
         What each point reached (:attr:`Certificate.objective`).
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> sweep = cb.lmi.theta_sweep(plant, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1, scales=[1.0, 10.0])
+    >>> sweep.theta.tolist(), sweep.feasible.tolist()
+    ([[2.0], [20.0]], [True, True])
+    >>> sweep.eig_P.shape                        # P is 2x2: (x, eps)
+    (2, 2)
     """
 
     scales: np.ndarray
@@ -98,7 +109,7 @@ class ThetaSweep:
 def theta_sweep(plant, K1, K2, T1, T2, theta_min, alpha, *, scales=None, convention="(2_8)",
                 objective="lambda_min", margin=DEFAULT_MARGIN, solver=DEFAULT_SOLVER,
                 fallback=DEFAULT_FALLBACK, solver_options=None):
-    """Solve (5_Th2) pointwise at ``theta = s theta_min`` and record P's eigenvalues.
+    """Solve (5_Th2) at ``theta = s theta_min``, with P's eigenvalues.
 
     Parameters
     ----------
@@ -114,6 +125,15 @@ def theta_sweep(plant, K1, K2, T1, T2, theta_min, alpha, *, scales=None, convent
     Returns
     -------
     ThetaSweep
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> sweep = cb.lmi.theta_sweep(plant, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1, scales=[1.0, 10.0])
+    >>> sweep.theta.tolist(), sweep.feasible.tolist()
+    ([[2.0], [20.0]], [True, True])
+    >>> sweep.eig_P.shape                        # P is 2x2: (x, eps)
+    (2, 2)
     """
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     T1, T2 = analysis_matrices(model, T1, T2)

@@ -136,11 +136,24 @@ def theorem2(K, alpha, *, beta=None, margin=DEFAULT_MARGIN, precheck=True,
 
 
 def theorem2_beta_min(K, alpha, *, margin=0.0):
-    """Closed form of LMI_Th02: the smallest beta, ``inf`` if infeasible.
+    """Closed form of LMI_Th02: the smallest beta, ``inf`` if none.
 
     ``beta_min = margin + 1 / (4 (K - alpha - margin))`` if
-    ``K - alpha > margin``, else ``inf`` (ERRATA.md 6; ``margin = 0`` is the
-    paper's non-strict LMI).
+    ``K - alpha > margin``, else ``inf``: infeasible (ERRATA.md 6;
+    ``margin = 0`` is the paper's non-strict LMI).
+
+    Parameters
+    ----------
+    K : float
+        The gain of (2_6), ``K > 0``.
+    alpha : float
+        The decay rate, ``alpha > 0``.
+    margin : float, optional
+        The strictness margin ``delta >= 0`` (default 0).
+
+    Returns
+    -------
+    float
 
     Examples
     --------
@@ -155,7 +168,7 @@ def theorem2_beta_min(K, alpha, *, margin=0.0):
 
 
 def theorem2_eps_bound(cert, *, phi_sup, eps0=0.0):
-    """Bound ``N`` on ``|eps(t)|`` given by a feasible LMI_Th02 certificate.
+    """Bound ``N`` on ``|eps(t)|`` from a feasible LMI_Th02 answer.
 
     From LMI_Th02, ``V' <= theta (beta phi^2 - alpha eps^2)`` with
     ``V = eps^2/2`` and ``theta > 0``, so ``V`` decreases whenever
@@ -181,6 +194,16 @@ def theorem2_eps_bound(cert, *, phi_sup, eps0=0.0):
     Returns
     -------
     float
+
+    Examples
+    --------
+    With ``K = 1`` and ``alpha = 1/2``, ``sqrt(beta/alpha) = 1`` and ``N = sup |phi|``:
+
+    >>> cert = cb.lmi.theorem2(K=1.0, alpha=0.5)
+    >>> cb.lmi.theorem2_eps_bound(cert, phi_sup=2.1)             # beta within 2e-6 of 1/2
+    2.100004...
+    >>> cb.lmi.theorem2_eps_bound(cert, phi_sup=2.1, eps0=3.0)   # the initial eps is larger
+    3.0
     """
     if not isinstance(cert, Certificate) or cert.theorem != "LMI_Th02":
         raise TypeError(f"cert must be an LMI_Th02 Certificate from theorem2(), got {cert!r}")

@@ -83,7 +83,9 @@ def _assemble(bmat, zeros, eye, PA, P, PG, PD, beta, alpha, C2EE, k, q, tau=1.0)
 
 
 def theorem3_matrix(P, beta, ext, alpha, tau=1.0):
-    """The matrix of (5_Th2) in numpy, for given ``P``, ``beta`` and (5_4) matrices.
+    """The matrix of (5_Th2) in numpy for given ``P`` and ``beta``.
+
+    With the matrices of (5_4).
 
     Parameters
     ----------
@@ -99,6 +101,15 @@ def theorem3_matrix(P, beta, ext, alpha, tau=1.0):
     -------
     (n+v+k+l+2v, n+v+k+l+2v) ndarray
         Symmetric; (5_Th2) holds iff it is negative semidefinite.
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> cert = cb.lmi.theorem3(plant, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1)
+    >>> ext = cb.lmi.extended_matrices(plant, 0.0, -1.0, 0.0, -1.0, [2.0])
+    >>> M = cb.lmi.theorem3_matrix(cert.P, cert.beta, ext, 0.1)
+    >>> M.shape, bool(np.linalg.eigvalsh(M).max() < 0)          # (5_Th2) holds
+    ((4, 4), True)
     """
     P = np.asarray(P, dtype=float)
     k = ext.G_e.shape[1]
@@ -110,7 +121,9 @@ def theorem3_matrix(P, beta, ext, alpha, tau=1.0):
 
 
 def theorem3_max_eig(cert, plant, K1, K2, theta):
-    """Largest eigenvalue of (5_Th2) for a certificate's ``P, beta, T1, T2`` at theta.
+    """Largest eigenvalue of (5_Th2) for a certificate at theta.
+
+    Its ``P, beta, T1, T2`` are used.
 
     Use it to see where a certificate holds (``< 0``) and where it stops
     holding, e.g. beyond a certified box (theta may be any positive
@@ -127,6 +140,14 @@ def theorem3_max_eig(cert, plant, K1, K2, theta):
     Returns
     -------
     (p,) ndarray
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> cert = cb.lmi.theorem3(plant, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1)
+    >>> eigs = cb.lmi.theorem3_max_eig(cert, plant, 0.0, -1.0, [[2.0], [4.0]])
+    >>> bool(eigs[0] < 0), bool(eigs[1] > 0)     # holds at theta = 2, not at 4
+    (True, True)
     """
     if not isinstance(cert, Certificate) or cert.theorem != "(5_Th2)" or cert.P is None:
         raise TypeError("cert must be a (5_Th2) Certificate with a P (from theorem3 or search_T)")
@@ -303,7 +324,7 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
              structure="full", objective="beta", margin=DEFAULT_MARGIN, bound=None,
              precheck=True, solver=DEFAULT_SOLVER, fallback=DEFAULT_FALLBACK,
              solver_options=None):
-    """Solve (5_Th2) of Theorem 3 at one theta point or with one P on several.
+    """Solve (5_Th2) of Theorem 3 at one theta or with one P on many.
 
     Parameters
     ----------
@@ -382,9 +403,8 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
 
     Examples
     --------
-    >>> from ctrlbounds.blocks.models import PlantModel
     >>> from ctrlbounds import lmi
-    >>> pm = PlantModel(A=[[-1.0]], B=[[1.0]], L=[[1.0]], D=None)
+    >>> pm = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])
     >>> lmi.theorem3(pm, 0.0, -1.0, 0.0, -1.0, [2.0], 0.1).feasible
     True
     """
@@ -401,7 +421,9 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
 def search_T(plant, K1, K2, theta, alpha, *, convention="(2_8)", theta_min=None,
              objective="feasibility", margin=DEFAULT_MARGIN, bound=1e6, solver=DEFAULT_SOLVER,
              fallback=DEFAULT_FALLBACK, solver_options=None):
-    """Search T1, T2 and ``P = diag(P1, P2)`` satisfying (5_Th2) at the theta points.
+    """Search T1, T2 and ``P = diag(P1, P2)`` satisfying (5_Th2).
+
+    At the given theta points.
 
     The substitutions ``Y1 = P1 T1``, ``Y2 = P2 T2`` with ``P2`` diagonal
     make (5_Th2) linear (module docstring); ``T1 = P1^-1 Y1``,
@@ -425,6 +447,15 @@ def search_T(plant, K1, K2, theta, alpha, *, convention="(2_8)", theta_min=None,
     -------
     Certificate
         With the found ``T1``, ``T2`` and the block-diagonal ``P``.
+
+    Examples
+    --------
+    >>> plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])      # x' = -x + u, y = x
+    >>> cert = cb.lmi.search_T(plant, 0.0, -1.0, [[2.0]], 0.1)
+    >>> cert.feasible, cert.T1.shape, cert.T2.shape
+    (True, (1, 1), (1, 1))
+    >>> cb.lmi.theorem3(plant, 0.0, -1.0, cert.T1, cert.T2, [2.0], 0.1).feasible   # a full P
+    True
     """
     model, sign, K1, K2 = law_inputs(plant, K1, K2, convention)
     alpha = as_positive("alpha", alpha)

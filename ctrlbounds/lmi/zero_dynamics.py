@@ -56,6 +56,15 @@ class ZeroDynamicsGain:
         The zero dynamics ``eig(Z)`` (fixed by the plant, unmovable by T).
     reason : str
         Why T exists or not, in words.
+
+    Examples
+    --------
+    Example 5's plant (2_4): the zero dynamics are at -1/2, T moves the other eigenvalue:
+
+    >>> plant = cb.linear_plant([[0, 1], [1, 2]], [[0], [1]], [[1, 2]], D=[[1], [1]])
+    >>> gain = cb.lmi.zero_dynamics_gain(plant)
+    >>> gain.exists, gain.zeros, np.sort(gain.eigenvalues)
+    (True, array([-0.5]), array([-1. , -0.5]))
     """
 
     exists: bool
@@ -71,7 +80,9 @@ class ZeroDynamicsGain:
 
 
 def zero_dynamics_gain(plant, *, T=None, rate=1.0):
-    """Find T with ``(I - B (LB)^-1 L) A - T L`` Hurwitz, or say why none exists.
+    """Theorem 2's T with ``(I - B (LB)^-1 L) A - T L`` Hurwitz.
+
+    Or the reason why none exists.
 
     Parameters
     ----------
@@ -106,9 +117,8 @@ def zero_dynamics_gain(plant, *, T=None, rate=1.0):
     --------
     Example 5, eq. (2_10):
 
-    >>> from ctrlbounds.blocks.models import PlantModel
     >>> from ctrlbounds.lmi import zero_dynamics_gain
-    >>> ex5 = PlantModel(A=[[0, 1], [1, 2]], B=[[0], [1]], L=[[1, 2]], D=[[1], [1]])
+    >>> ex5 = cb.linear_plant([[0, 1], [1, 2]], [[0], [1]], [[1, 2]], D=[[1], [1]])
     >>> zd = zero_dynamics_gain(ex5)
     >>> zd.exists, zd.zeros.real.round(6).tolist()
     (True, [-0.5])

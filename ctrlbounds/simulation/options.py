@@ -43,6 +43,18 @@ class SimulationOptions:
         changes between two accepted steps by more than this fraction of
         ``1 + max |f|`` seen so far without a declared breakpoint there
         (default 0.5; ``inf`` turns the warning off).
+
+    Examples
+    --------
+    :func:`~ctrlbounds.simulate` and :func:`~ctrlbounds.sweep` check their
+    keywords with it:
+
+    >>> cb.SimulationOptions(rtol=1e-6).atol
+    1e-10
+    >>> cb.SimulationOptions(rtol=-1.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: rtol must be > 0, got rtol=-1.0
     """
 
     method: str = "LSODA"

@@ -9,7 +9,7 @@ __all__ = ["CorridorResponse", "CorridorExit"]
 
 
 class CorridorResponse(ct.TimeResponseData):
-    """``control.TimeResponseData`` with the corridor along the trajectory.
+    """``control.TimeResponseData`` with the corridor along it.
 
     Besides the named signals of python-control (``resp.outputs``,
     ``resp.states``, ``resp.inputs``, indexing by label such as
@@ -38,6 +38,20 @@ class CorridorResponse(ct.TimeResponseData):
     Use :meth:`signal` for one group of outputs (``resp.signal("eps")``);
     note that ``resp.y`` and ``resp.u`` are python-control's names for *all*
     outputs and inputs.
+
+    Examples
+    --------
+    >>> A, B, L = [[0.0]], [[1.0]], [[1.0]]
+    >>> clsys = cb.closed_loop(cb.linear_plant(A, B, L, D=[[1.0]]),
+    ...                        cb.eps_transform(cb.Corridor(19.0, 20.5)),
+    ...                        cb.state_feedback(A, B, L, K=2.0))
+    >>> resp = cb.simulate(clsys, np.linspace(0.0, 2.0, 201), x0=[19.5], f=np.sin)
+    >>> resp.inside, resp.t_exit, resp.path
+    (True, None, 'matrix')
+    >>> print(resp.outputs["y[0]"][0], resp.lower[0, 0], resp.upper[0, 0])
+    19.5 19.0 20.5
+    >>> resp.signal("eps").shape, resp.min_margin > 0.3
+    ((1, 201), True)
     """
 
     def __init__(self, *args, lower, upper, margin, drift=None, path="matrix", t_exit=None,
@@ -75,6 +89,21 @@ class CorridorExit(ValueError):
         The bounds of that channel at that time.
     response : CorridorResponse
         The response up to the exit.
+
+    Examples
+    --------
+    An uncontrolled drift ``x' = 1`` leaves ``-1 < y < 1`` at ``t = 1``:
+
+    >>> plant = ct.nlsys(lambda t, x, u, p: [1.0 + 0 * u[0]], lambda t, x, u, p: [x[0]],
+    ...                  states=1, inputs=["u[0]"], outputs=["y[0]"], name="drift")
+    >>> idle = ct.nlsys(None, lambda t, x, u, p: [0.0], inputs=["eps[0]"],
+    ...                 outputs=["u[0]"], name="idle")
+    >>> clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(-1.0, 1.0)), idle)
+    >>> try:
+    ...     cb.simulate(clsys, 3.0, x0=[0.0])
+    ... except cb.CorridorExit as exit:
+    ...     print(round(exit.t, 9), exit.channel, exit.upper)
+    1.0 0 1.0
     """
 
     def __init__(self, t, channel, value, lower, upper, response):

@@ -394,6 +394,19 @@ class Signal(abc.ABC):
     time array) and :meth:`breakpoints`; calling the signal handles scalar
     and array times.  A signal is right-continuous and smooth between its
     breakpoints.
+
+    Examples
+    --------
+    Disturbances are signals: callables with declared breakpoints.
+
+    >>> f = cb.as_signal(lambda t: np.sin(t), 1)
+    >>> isinstance(f, cb.Signal), f.size
+    (True, 1)
+    >>> f.sample(np.array([0.0, np.pi / 2]))
+    array([[0., 1.]])
+    >>> step = cb.PiecewiseConstant([0.0, 1.0], [[0.0, 2.0]])
+    >>> step.breakpoints(0.0, 5.0), step(1.5)
+    (array([1.]), array([2.]))
     """
 
     #: Name of the signal in error messages.
@@ -937,7 +950,7 @@ class SumSignal(Signal):
 
 
 def band_limited_white_noise(power, sample_time, t_end, *, seed=None, size=1, t_start=0.0):
-    """Simulink's "Band-Limited White Noise" block as a zero-order hold.
+    """Simulink's Band-Limited White Noise as a zero-order hold.
 
     Simulink convention: ``power`` is the height of the (two-sided) power
     spectral density of the continuous white noise being approximated; the
@@ -996,7 +1009,7 @@ def band_limited_white_noise(power, sample_time, t_end, *, seed=None, size=1, t_
 
 
 def saturate(x, lower=-1.0, upper=1.0):
-    """Clip `x` to ``[lower, upper]``: the ``sat`` of the paper, eq. (2_10).
+    """Clip `x` to ``[lower, upper]``: the ``sat`` of eq. (2_10).
 
     Parameters
     ----------

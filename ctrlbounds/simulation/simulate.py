@@ -31,7 +31,27 @@ _ON_EXIT = ("raise", "return")
 
 
 class DisturbanceJumpWarning(UserWarning):
-    """A disturbance changed a lot between two accepted steps without a declared breakpoint."""
+    """A disturbance jumped where no breakpoint was declared.
+
+    It changed a lot between two accepted steps of the solver without a declared breakpoint there.
+
+    Examples
+    --------
+    A step in ``f`` at ``t = 1`` that was not declared as a breakpoint:
+
+    >>> import warnings
+    >>> A, B, L = [[0.0]], [[1.0]], [[1.0]]
+    >>> clsys = cb.closed_loop(cb.linear_plant(A, B, L, D=[[1.0]]),
+    ...                        cb.eps_transform(cb.Corridor(-1.0, 1.0)),
+    ...                        cb.state_feedback(A, B, L, K=2.0))
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     resp = cb.simulate(clsys, 2.0, x0=[0.0], f=lambda t: 5.0 * (t >= 1.0))
+    >>> [w.category.__name__ for w in caught]
+    ['DisturbanceJumpWarning']
+    >>> step = cb.FunctionSignal(lambda t: 5.0 * (t >= 1.0), breakpoints=[1.0])
+    >>> resp = cb.simulate(clsys, 2.0, x0=[0.0], f=step)    # declared: no warning
+    """
 
 
 def time_grid(T):
@@ -136,7 +156,7 @@ def initial_output(clsys, X0, t0=0.0):
 def simulate(clsys, T, f=None, x0=None, *, params=None, method=None, rtol=None, atol=None,
              exit_margin=None, max_step=None, max_steps=None, jump_warning=None,
              on_exit="raise"):
-    """Simulate a corridor closed loop from :func:`~ctrlbounds.closed_loop`.
+    """Simulate a corridor closed loop of :func:`closed_loop`.
 
     Parameters
     ----------

@@ -38,6 +38,20 @@ class SweepCase:
         Channel that left (-1 unless the case exited).
     error : str or None
         ``"ExceptionType: message"`` when ``build`` or the simulation failed.
+
+    Examples
+    --------
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> def build(p):
+    ...     plant = cb.linear_plant([[p["a"]]], [[1.0]], [[1.0]])
+    ...     ctrl = cb.state_feedback([[p["a"]]], [[1.0]], [[1.0]], K=2.0)
+    ...     return cb.closed_loop(plant, phi, ctrl), [0.5]
+    >>> result = cb.sweep(build, {"a": [-1.0, 1.0]}, 1.0, n=2, sampler="grid", progress=False)
+    >>> case = result.case(1)
+    >>> case.params, case.status, case.t_exit
+    ({'a': 1.0}, 'inside', nan)
+    >>> round(case.max_abs_eps, 6)                 # eps(0) = Phi^-1(0.5) = ln 3
+    1.098612
     """
 
     index: int
@@ -60,7 +74,9 @@ def _readonly(array):
 
 @dataclass(frozen=True, eq=False)
 class SweepResult:
-    """Per-case outcomes of a parameter sweep (frozen; arrays are read-only).
+    """Per-case outcomes of a parameter sweep (frozen).
+
+    Its arrays are read-only.
 
     Attributes
     ----------
@@ -99,6 +115,22 @@ class SweepResult:
     :attr:`fraction_inside` does not count unrun cases as failures, and
     ``to_pandas()`` has one row per finished case, indexed by its position
     in the whole sweep.
+
+    Examples
+    --------
+    A strong and a weak gain against a constant disturbance ``f = 4``:
+
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> def build(p):
+    ...     plant = cb.linear_plant([[0.0]], [[1.0]], [[1.0]], D=[[1.0]])
+    ...     ctrl = cb.state_feedback([[0.0]], [[1.0]], [[1.0]], K=p["K"])
+    ...     return cb.closed_loop(plant, phi, ctrl), [0.5]
+    >>> result = cb.sweep(build, {"K": [0.1, 2.0]}, 1.0, n=2, sampler="grid",
+    ...                   f=lambda t: 4.0, progress=False)
+    >>> len(result), result.fraction_inside, result.status.tolist()
+    (2, 0.5, ['exited', 'inside'])
+    >>> [case.params for case in result.failures()]
+    [{'K': 0.1}]
     """
 
     names: tuple

@@ -36,7 +36,9 @@ SAMPLERS = ("sobol", "lhs", "random", "grid")
 
 @dataclass(frozen=True)
 class Interval:
-    """A closed interval ``[low, high]`` of a real parameter, ``low < high``.
+    """A closed interval ``[low, high]`` of a real parameter.
+
+    ``low < high``.
 
     Parameters
     ----------
@@ -44,6 +46,17 @@ class Interval:
         Finite bounds.
     name : str, optional
         The parameter's name, for error messages.
+
+    Examples
+    --------
+    A real parameter's range in a sweep's space (a tuple ``(low, high)`` means the same):
+
+    >>> cb.Interval(0.5, 1.5, name="a")
+    Interval(low=0.5, high=1.5, name='a')
+    >>> cb.Interval(2.0, 1.0, name="a")
+    Traceback (most recent call last):
+        ...
+    ValueError: space['a'] = (2.0, 1.0) is inverted (low > high); write (1.0, 2.0)
     """
 
     low: float
@@ -83,7 +96,9 @@ class Interval:
 
 @dataclass(frozen=True)
 class Choice:
-    """A finite list of values of a parameter (numbers or anything else).
+    """A finite list of values of a parameter.
+
+    The values may be numbers or anything else.
 
     Parameters
     ----------
@@ -91,6 +106,17 @@ class Choice:
         At least one value.
     name : str, optional
         The parameter's name, for error messages.
+
+    Examples
+    --------
+    A parameter taking a few values, in a sweep's space (a list means the same):
+
+    >>> cb.Choice((1.0, 2.0), name="gain")
+    Choice(values=(1.0, 2.0), name='gain')
+    >>> cb.Choice((), name="gain")
+    Traceback (most recent call last):
+        ...
+    ValueError: space['gain'] is an empty list of values
     """
 
     values: tuple

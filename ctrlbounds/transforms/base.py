@@ -86,7 +86,9 @@ def _bisect_margin(margin_of, centre, direction, target):
 
 
 class Transform(abc.ABC):
-    """Componentwise coordinate change ``y = Phi(eps, t)`` onto a corridor.
+    """Componentwise coordinate change ``y = Phi(eps, t)``.
+
+    It maps R^v onto a corridor.
 
     Subclasses set :attr:`corridor` (the :class:`~ctrlbounds.Corridor`) and
     implement :meth:`phi`, :meth:`inverse`, :meth:`deps` and :meth:`dt`.
@@ -95,6 +97,16 @@ class Transform(abc.ABC):
     :meth:`output_and_margin` have generic implementations (module
     docstring) that a subclass may replace with faster or more exact ones;
     the simulators and the batch solver call only these methods.
+
+    Examples
+    --------
+    Every transform, built in or the user's, answers the same questions:
+
+    >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    >>> isinstance(phi, cb.Transform), phi.v
+    (True, 1)
+    >>> phi.margin(0.0, 0.0)                    # distance of Phi(0, 0) = 0 to a bound
+    array([1.])
     """
 
     corridor = None

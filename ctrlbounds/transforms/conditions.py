@@ -53,6 +53,15 @@ class ConditionsReport:
         Worst values found on the grid.
     n_points : int
         Number of ``(eps, t)`` points per channel that were checked.
+
+    Examples
+    --------
+    >>> phi = cb.eps_transform(cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0))
+    >>> report = cb.check_conditions(phi, np.linspace(0.0, 10.0, 11))
+    >>> report.ok, report.failures, report.n_points
+    (True, (), 671)
+    >>> sorted(report.conditions)
+    ['a', 'b', 'c', 'd', 'positive']
     """
 
     ok: bool
@@ -79,7 +88,9 @@ class ConditionsReport:
 
 
 def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
-    """Check conditions (a)-(d) of section 3 and ``dPhi/deps > 0`` on a grid.
+    """Check conditions (a)-(d) and ``dPhi/deps > 0`` on a grid.
+
+    The conditions are those of section 3.
 
     Parameters
     ----------
@@ -100,6 +111,17 @@ def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
     Returns
     -------
     ConditionsReport
+
+    Examples
+    --------
+    The transform of Example 2 on the funnel (2_9):
+
+    >>> phi = cb.eps_transform(cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0))
+    >>> report = cb.check_conditions(phi, np.linspace(0.0, 10.0, 11))
+    >>> report.ok, report.conditions["d"]
+    (True, True)
+    >>> report.min_deps > 0
+    True
     """
     dt_bound = as_positive("dt_bound", dt_bound)
     rtol = as_positive("rtol", rtol)

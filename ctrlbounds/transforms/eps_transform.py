@@ -28,7 +28,9 @@ __all__ = ["EpsTransform", "eps_transform"]
 
 
 class EpsTransform(Transform):
-    """``Phi(eps, t) = lower(t) + (upper(t) - lower(t)) s(eps)`` per channel.
+    """``Phi(eps, t) = lower + (upper - lower) s(eps)``, eq. (2_2).
+
+    Per channel, with ``lower(t)`` and ``upper(t)`` the corridor's bounds.
 
     Build it with :func:`eps_transform`.
 
@@ -41,6 +43,14 @@ class EpsTransform(Transform):
     nearer bound is exact.  The inverse uses the two distances
     ``y - lower`` and ``upper - y`` (never their ratio to a cancelled
     difference), see :meth:`inverse`.
+
+    Examples
+    --------
+    >>> phi = cb.eps_transform(cb.Corridor(0.0, 2.0))        # logistic s
+    >>> phi.phi(0.0, 0.0), phi.deps(0.0, 0.0)                # 2 s(0), 2 s'(0)
+    (array([1.]), array([0.5]))
+    >>> phi.inverse(phi.phi(1.5, 0.0), 0.0)
+    array([1.5])
     """
 
     def __init__(self, corridor, sigmoid):
@@ -226,7 +236,9 @@ class EpsTransform(Transform):
 
 
 def eps_transform(corridor, sigmoid="logistic"):
-    """Coordinate change ``y = Phi(eps, t)`` mapping R^v onto a corridor, eq. (2_2).
+    """Coordinate change ``y = Phi(eps, t)`` onto a corridor, (2_2).
+
+    It maps R^v onto the corridor.
 
     Parameters
     ----------

@@ -40,7 +40,9 @@ __all__ = [
 
 
 class Sigmoid(abc.ABC):
-    """Increasing function ``s: R -> (0, 1)`` with ``s(-inf) = 0``, ``s(inf) = 1``.
+    """Increasing function ``s: R -> (0, 1)``, onto the open interval.
+
+    ``s(-inf) = 0`` and ``s(inf) = 1``.
 
     A user sigmoid subclasses this and implements :meth:`s` and :meth:`ds`.
     The defaults of :meth:`sc` (``1 - s``, which loses relative accuracy as
@@ -48,6 +50,22 @@ class Sigmoid(abc.ABC):
     precision) and :meth:`log_slope` (a central difference) are correct but
     slower and less exact than a closed form; override them when you have
     one.
+
+    Examples
+    --------
+    A user sigmoid ``s = 1/2 + arctan(eps)/pi``:
+
+    >>> class Arctan(cb.Sigmoid):
+    ...     name = "arctan"
+    ...     def s(self, eps):
+    ...         return 0.5 + np.arctan(eps) / np.pi
+    ...     def ds(self, eps):
+    ...         return 1.0 / (np.pi * (1.0 + np.asarray(eps) ** 2))
+    >>> phi = cb.eps_transform(cb.Corridor(0.0, 2.0), Arctan())
+    >>> phi.phi(1.0, 0.0)                                     # 2 (1/2 + 1/4)
+    array([1.5])
+    >>> phi.inverse(1.5, 0.0)                                 # by bisection
+    array([1.])
     """
 
     name = "user"
