@@ -145,8 +145,30 @@ def _resolve_internal(app, env, node, contnode):
     return None
 
 
+def _constant_doc(app, what, name, obj, options, lines):
+    """A public constant re-exported by a package gets its ``#:`` comment.
+
+    autodoc reads ``#:`` comments of the module it documents (the package's
+    ``__init__``), not of the module that defines the constant; without this
+    ``cb.lmi.STATUSES`` would show the docstring of ``tuple``.
+    """
+    own = (type(obj).__doc__ or "").strip().splitlines()
+    if what not in ("data", "attribute") or not lines or not own or lines[0].strip() != own[0]:
+        return
+    from sphinx.pycode import ModuleAnalyzer
+
+    attr = name.rpartition(".")[2]
+    for modname, module in sorted(sys.modules.items()):
+        if modname.startswith("ctrlbounds.") and getattr(module, attr, None) is obj:
+            doc = ModuleAnalyzer.for_module(modname).find_attr_docs().get(("", attr))
+            if doc:
+                lines[:] = list(doc)
+                return
+
+
 def setup(app):
     app.connect("missing-reference", _resolve_internal)
+    app.connect("autodoc-process-docstring", _constant_doc, priority=100)   # before numpydoc
 
 
 # -- HTML ------------------------------------------------------------------------

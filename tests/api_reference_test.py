@@ -90,10 +90,11 @@ Prose after the list is not a name.
 
 
 def test_sections_parser():
-    doc = "Summary.\n\nParameters\n----------\nx, y : float\n    Text.\n*args : tuple\n\nExamples\n--------\n>>> 1\n1\n"
+    doc = ("Summary.\n\nParameters\n----------\nx, y : float\n    Text.\n*args : tuple\na, b,\nc\n"
+           "    As for f.\n\nExamples\n--------\n>>> 1\n1\n")
     found = sections(doc)
     assert list(found) == ["Parameters", "Examples"]
-    assert documented_parameters(found["Parameters"]) == {"x", "y", "args"}
+    assert documented_parameters(found["Parameters"]) == {"x", "y", "args", "a", "b", "c"}
 
 
 def test_every_public_name_has_an_api_page():
