@@ -83,7 +83,7 @@ def with_ctrlbounds(ctrl, T, h0):
 # [/ctrlbounds]
 
 
-def timing(T, h0=1.8, repeats=3):
+def timing(T, h0=1.8, repeats=5):
     """Median wall times (s) of both ways on the loop that stays inside."""
     ctrl = make_controller()
     times = {"python-control": [], "ctrlbounds": []}
@@ -125,7 +125,7 @@ def main():
     for case, row in compare(T).items():
         print(case, row)
     times = timing(T)
-    print(f"timing (median of 3): {times}, ratio {times['python-control'] / times['ctrlbounds']:.1f}")
+    print(f"timing (median of 5): {times}, ratio {times['python-control'] / times['ctrlbounds']:.1f}")
 
 
 if __name__ == "__main__":
