@@ -56,7 +56,6 @@ nb_execution_mode = "off"                  # stored outputs (checked for freshne
 nb_merge_streams = True
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
-suppress_warnings = ["mystnb.unknown_mime_type"]
 
 # -- Cross references -----------------------------------------------------------
 nitpicky = True
