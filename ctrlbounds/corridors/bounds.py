@@ -175,6 +175,23 @@ class Bound(abc.ABC):
     shape ``(size,) + t.shape``.  A bound with kinks (continuous, not C1)
     also overrides :meth:`breakpoints`; composites return the union of
     their parts'.
+
+    Examples
+    --------
+    A user bound ``g(t) = 1 + t^2`` (one channel) subclasses ``Bound``:
+
+    >>> class Parabola(cb.Bound):
+    ...     size = 1
+    ...     def value(self, t):
+    ...         return 1.0 + np.asarray(t, dtype=float)[None] ** 2
+    ...     def derivative(self, t):
+    ...         return 2.0 * np.asarray(t, dtype=float)[None]
+    >>> g = Parabola()
+    >>> g.value(2.0), g.derivative([0.0, 1.0])
+    (array([5.]), array([[0., 2.]]))
+    >>> corridor = cb.Corridor(-g.value(0.0), g)    # -1 < y < 1 + t^2
+    >>> corridor.upper(3.0)
+    array([10.])
     """
 
     size: int = 1
@@ -300,7 +317,7 @@ class FunctionBound(Bound):
         returns the wrong shape, it is called once per time (slower).
     derivative : callable, optional
         ``dg/dt`` with the same conventions.  Without it the derivative is
-        :func:`central_difference`: ``(g(t+h) - g(t-h)) / (2h)`` with
+        :func:`~ctrlbounds.corridors.bounds.central_difference`: ``(g(t+h) - g(t-h)) / (2h)`` with
         ``h = eps**(1/3) * max(1, |t|)`` (error ``h**2 |g'''| / 6``: about
         ``1e-10`` relative for smooth ``g`` near ``t = 0``, growing like
         ``t**2``), one-sided within ``h`` of a kink; `func` must then also

@@ -91,7 +91,7 @@ class ClosedLoopSpec:
         return "matrix" if self.fusable else "functions"
 
     def loop(self, params=None, *, generic=False):
-        """The right-hand side builder: a :class:`FusedLoop` or an :class:`EpsLoop`.
+        """The right-hand side builder: a :class:`~ctrlbounds.engine.loop.FusedLoop` or an :class:`~ctrlbounds.engine.loop.EpsLoop`.
 
         With `params` (python-control's parameters, over the blocks' own),
         the blocks are read again with them and the functions path is used.
@@ -171,7 +171,7 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
     -------
     control.InterconnectedSystem
         Inputs ``f[j]``; outputs ``y[k]``, ``u[i]``, ``eps[k]``; attribute
-        ``spec`` (:class:`ClosedLoopSpec`).
+        ``spec`` (:class:`~ctrlbounds.engine.ClosedLoopSpec`).
 
     Raises
     ------
