@@ -19,12 +19,18 @@ again in numpy and returns a frozen :class:`Certificate`.
 :func:`sub_corridor`           the sub-corridor ``Y_alpha`` of Theorem 1
 :func:`certify_invariance`     an invariant ellipsoid inside the box: the
                                trajectory never leaves it (closes Theorem 1)
+:func:`certify_box`            Theorems 2-4 over a box of *plants* (one P
+                               at the vertices of ``build``'s space)
+:func:`largest_certified_box`  the largest scaling of such a box certified
+:func:`check_affinity`         which matrices each parameter enters, or
+                               the entry that is not affine
 :func:`theta_sweep`            (5_Th2) pointwise over theta, eigenvalues of P
 =============================  ==============================================
 
 What is certified, and the Example 6 finding: ``docs/certificates.md``.
 """
 
+from .box import certify_box, check_affinity, largest_certified_box
 from .certificate import STATUSES, Certificate, map_status
 from .extended import ExtendedSystem, extended_matrices
 from .invariance import InvarianceCertificate, certify_invariance
@@ -49,9 +55,12 @@ __all__ = [
     "ZeroDynamicsGain",
     "box_vertices",
     "certified_region",
+    "certify_box",
     "certify_invariance",
+    "check_affinity",
     "check_solver",
     "extended_matrices",
+    "largest_certified_box",
     "map_status",
     "sdp_solvers",
     "search_T",

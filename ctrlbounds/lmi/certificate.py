@@ -121,6 +121,17 @@ class Certificate:
     objective : str
         What ``beta`` (and ``P``) are: e.g. ``"min beta (rtol 0.01)"`` --
         within 1 % of the smallest -- or ``"feasibility"`` (any solution).
+    parameters : tuple of str
+        For a certificate over a box of plants
+        (:func:`~ctrlbounds.lmi.certify_box`): the names of the columns of
+        :attr:`vertices`; empty otherwise.
+    vertices : ndarray or None
+        ``(p, len(parameters))``: the parameter points whose plants share
+        ``P`` (the box's vertices after the reductions the message states).
+    blocks : int or None
+        Number of matrix inequalities of the SDP (plants times theta points).
+    elapsed : float or None
+        Wall time of the certificate [s] (box certificates).
     """
 
     feasible: bool
@@ -140,13 +151,18 @@ class Certificate:
     solver_status: Optional[str] = None
     max_eigs: Optional[np.ndarray] = field(default=None, repr=False)
     objective: str = ""
+    parameters: tuple = ()
+    vertices: Optional[np.ndarray] = field(default=None, repr=False)
+    blocks: Optional[int] = None
+    elapsed: Optional[float] = None
 
     def __post_init__(self):
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
         if self.feasible and self.status != "feasible":
             raise ValueError(f"a certificate with status {self.status!r} cannot be feasible")
-        for name in ("P", "theta", "T1", "T2", "max_eigs"):
+        object.__setattr__(self, "parameters", tuple(self.parameters))
+        for name in ("P", "theta", "T1", "T2", "max_eigs", "vertices"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         object.__setattr__(self, "feasible", bool(self.feasible))
 

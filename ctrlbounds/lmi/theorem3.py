@@ -82,7 +82,7 @@ def _assemble(bmat, zeros, eye, PA, P, PG, PD, beta, alpha, C2EE, k, q, tau=1.0)
     return bmat(rows)
 
 
-def theorem3_matrix(P, beta, ext, alpha, tau=1.0):
+def theorem3_matrix(P, beta, ext, alpha, tau=1.0, sector=None):
     """The matrix of (5_Th2) in numpy, for given ``P``, ``beta`` and (5_4) matrices.
 
     Parameters
@@ -94,6 +94,9 @@ def theorem3_matrix(P, beta, ext, alpha, tau=1.0):
     alpha : float
     tau : float, optional
         S-procedure multiplier (1 in the paper).
+    sector : float, optional
+        ``C`` of the S-procedure term (default ``ext.sector``; a box of
+        plants uses its largest one).
 
     Returns
     -------
@@ -103,7 +106,8 @@ def theorem3_matrix(P, beta, ext, alpha, tau=1.0):
     P = np.asarray(P, dtype=float)
     k = ext.G_e.shape[1]
     q = ext.D_e.shape[1]
-    C2EE = ext.sector**2 * ext.E.T @ ext.E
+    C = ext.sector if sector is None else float(sector)
+    C2EE = C**2 * ext.E.T @ ext.E
     M = _assemble(np.block, np.zeros, np.eye, P @ ext.A_e, P, P @ ext.G_e, P @ ext.D_e,
                   float(beta), alpha, C2EE, k, q, float(tau))
     return 0.5 * (M + M.T)
@@ -246,14 +250,16 @@ def _problem(model, K1, K2, T1, T2, pts, alpha, sign, *, structure, margin, boun
     return cons, beta, P, tau, recover
 
 
-def _precheck(model, K1, K2, T1, T2, pts, alpha, sign):
+def _precheck(model, K1, K2, T1, T2, pts, alpha, sign, models=None):
     """Necessary condition: ``A_e + (alpha/2) I`` Hurwitz at every point (else a reason)."""
-    for j, th in enumerate(pts):
-        eigs = _blocks(model, K1, K2, T1, T2, th, sign).eigenvalues
+    models = (model,) if models is None else tuple(models)
+    for j, (model_j, th) in enumerate((m, th) for m in models for th in pts):
+        eigs = _blocks(model_j, K1, K2, T1, T2, th, sign).eigenvalues
         worst = eigs[np.argmax(eigs.real)]
         if worst.real >= -alpha / 2:
+            where = "" if len(models) == 1 else f"plant {j // len(pts)} of {len(models)}, "
             return (
-                f"proved infeasible without a solver: at theta point {j} "
+                f"proved infeasible without a solver: at {where}theta point {j % len(pts)} "
                 f"({np.round(th, 6).tolist()}) A_e has the eigenvalue {np.round(worst, 6)} "
                 f"with Re >= -alpha/2 = {-alpha / 2:g}; "
                 "the (1,1) block Psi11 < 0 with P > 0 would make A_e + (alpha/2) I Hurwitz "
