@@ -68,6 +68,10 @@ class CaseOutcome:
         Exit time, NaN when the case stayed inside.
     exit_channel : int
         Channel that left, -1 when none.
+    max_abs_x : float
+        Largest ``|x(t)|`` (Euclidean norm of the plant state) over the
+        output times: the region the hypothesis checks look at; NaN when
+        the plant's state is not known.
     """
 
     inside: bool
@@ -76,15 +80,28 @@ class CaseOutcome:
     max_abs_eps: float
     t_exit: float
     exit_channel: int
+    max_abs_x: float = float("nan")
 
 
-def outcome_of(response):
-    """The :class:`CaseOutcome` of a :class:`~ctrlbounds.CorridorResponse`."""
+def outcome_of(response, n=None):
+    """The :class:`CaseOutcome` of a :class:`~ctrlbounds.CorridorResponse`.
+
+    `n`: the number of plant states (the first `n` states of the response),
+    for ``max_abs_x``; None leaves it NaN.
+    """
+    x = None if n is None else np.asarray(response.states)[:n]
     return _outcome(response.margin, response.signal("u"), response.signal("eps"),
-                    response.t_exit, response.exit_channel)
+                    response.t_exit, response.exit_channel, x)
 
 
-def _outcome(margin, u, eps, t_exit, exit_channel):
+def _max_norm(x):
+    """``max_t |x(t)|`` of ``(n, M)`` samples; NaN for None."""
+    if x is None or x.size == 0:
+        return float("nan") if x is None else 0.0
+    return float(np.sqrt(np.max(np.sum(x * x, axis=0))))
+
+
+def _outcome(margin, u, eps, t_exit, exit_channel, x=None):
     return CaseOutcome(
         inside=bool(t_exit is None and margin.size and np.all(margin > 0)),
         min_margin=float(np.min(margin)),
@@ -92,6 +109,7 @@ def _outcome(margin, u, eps, t_exit, exit_channel):
         max_abs_eps=float(np.max(np.abs(eps))),
         t_exit=float("nan") if t_exit is None else float(t_exit),
         exit_channel=-1 if exit_channel is None else int(exit_channel),
+        max_abs_x=_max_norm(x),
     )
 
 
@@ -554,9 +572,14 @@ def _complete_outcomes(loop, phi, solution, rows):
     max_u = (np.maximum(u.max(axis=(1, 2)), -u.min(axis=(1, 2))) if u.shape[1]
              else np.zeros(rows.size))
     max_eps = np.abs(eps).max(axis=(1, 2))
+    Wz = np.stack([loop.loops[i].Wz for i in rows.tolist()])            # (r, n, nz)
+    Wy = np.stack([loop.loops[i].Wy for i in rows.tolist()])            # (r, n, v)
+    x = np.einsum("rnk,rkt->rnt", Wz, w[:, :nz]) + np.einsum("rnk,rkt->rnt", Wy, y)
+    max_x = np.sqrt(np.max(np.sum(x * x, axis=1), axis=1))
     return [CaseOutcome(inside=bool(mm > 0), min_margin=float(mm), max_abs_u=float(mu),
-                        max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1)
-            for mm, mu, me in zip(min_margin, max_u, max_eps)]
+                        max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1,
+                        max_abs_x=float(mx))
+            for mm, mu, me, mx in zip(min_margin, max_u, max_eps, max_x)]
 
 
 def _case_outcome(loop, i, solution, limit):
@@ -585,4 +608,5 @@ def _case_outcome(loop, i, solution, limit):
     y = fused.phi.phi(eps, t)
     u = loop.law_maps[i] @ np.vstack([w, y])
     channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
-    return _outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel)
+    x = fused.Wz @ w[:loop.nz] + fused.Wy @ y
+    return _outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel, x)

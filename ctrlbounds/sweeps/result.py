@@ -90,6 +90,9 @@ class SweepResult:
         ``0, 1, ...``; in a partial result the finished cases' positions).
     n_requested : int
         Number of cases the sweep asked for (default: all are here).
+    hypotheses : HypothesisChecks or None
+        The per-case hypothesis checks of ``cb.sweep(..., hypotheses=True)``
+        (:mod:`ctrlbounds.sweeps.hypotheses`); None otherwise.
 
     Notes
     -----
@@ -116,6 +119,7 @@ class SweepResult:
     elapsed: float
     index: Optional[np.ndarray] = None
     n_requested: Optional[int] = None
+    hypotheses: Optional[object] = None
 
     def __post_init__(self):
         object.__setattr__(self, "params", types.MappingProxyType(
@@ -225,7 +229,10 @@ class SweepResult:
         ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
         ``status``, ``error``, ``path``.  The index ``case`` is each
         case's position in the sweep (with gaps in a partial result, whose
-        unrun cases have no row).  Needs pandas
+        unrun cases have no row).  With ``hypotheses=True``: then
+        ``theorem``, one column per hypothesis (``minimum_phase``, ...;
+        True, False or None where it does not apply) and ``zeros``.
+        Needs pandas
         (``pip install ctrlbounds[pandas]``).
         """
         try:
@@ -240,9 +247,48 @@ class SweepResult:
             "exit_channel": self.exit_channel, "status": self.status.astype(object),
             "error": list(self.error), "path": self.path.astype(object),
         })
+        if self.hypotheses is not None:
+            from .hypotheses import HYPOTHESES
+
+            columns["theorem"] = list(self.hypotheses.theorem)
+            for name in HYPOTHESES:
+                columns[name] = pd.array(list(self.hypotheses.values[name]), dtype="boolean")
+            columns["zeros"] = list(self.hypotheses.zeros)
         return pd.DataFrame(columns, index=pd.Index(np.asarray(self.index), name="case"))
 
-    def plot_margins(self, x, y, *, ax=None, log=True):
+    def explain(self):
+        """Tabulate inside/outside against the hypotheses that hold.
+
+        Needs ``cb.sweep(..., hypotheses=True)``.  Every failure is either
+        predicted by a violated hypothesis or unexplained (a
+        counterexample to the theorem as stated when its LMI was checked
+        and holds); see :mod:`ctrlbounds.sweeps.explain`.
+
+        Returns
+        -------
+        Explanation
+            ``print()`` it, or ``.to_pandas()``.
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0), "logistic")
+        >>> def build(p):
+        ...     A, B, L = [[p["z"], 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[0.0, 1.0]]
+        ...     plant = cb.linear_plant(A, B, L)
+        ...     return cb.closed_loop(plant, phi, cb.state_feedback(A, B, L, 2.0)), [0.5, 0.0]
+        >>> res = cb.sweep(build, {"z": [-1.0, 1.0]}, 2.0, n=2, sampler="grid",
+        ...                progress=False, hypotheses=True)
+        >>> res.to_pandas()["minimum_phase"].tolist()
+        [True, False]
+        >>> len(res.explain().unexplained)
+        0
+        """
+        from .explain import explain
+
+        return explain(self)
+
+    def plot_margins(self, x, y, *, ax=None, log=True, box=None, by_hypothesis=False):
         """Scatter the cases over parameters `x` and `y`, coloured by margin.
 
         Inside cases are coloured by ``log10(min_margin)`` (or the margin
@@ -255,6 +301,13 @@ class SweepResult:
             Two numeric parameters of the sweep.
         ax : matplotlib Axes, optional
         log : bool
+        box : dict, optional
+            A box like the sweep's space (e.g. the ``certified_space`` of
+            :func:`~ctrlbounds.lmi.largest_certified_box`): its `x`-`y`
+            rectangle is drawn, labelled "certified".
+        by_hypothesis : bool
+            Colour the failures by the first hypothesis they violate
+            (needs ``hypotheses=True``); "none" for the unexplained ones.
 
         Returns
         -------
@@ -276,18 +329,59 @@ class SweepResult:
             dots = ax.scatter(px[inside], py[inside], c=value, s=12, cmap="viridis")
             ax.figure.colorbar(dots, ax=ax,
                                label="log10(min margin)" if log else "min margin")
-        for status, colour in (("exited", "red"), ("error", "grey")):
-            mask = self.status == status
-            if np.any(mask):
-                ax.scatter(px[mask], py[mask], marker="x", color=colour, s=30,
-                           label=f"{status} ({int(mask.sum())})")
-        if np.any(~inside):
-            ax.legend(loc="best")
+        if by_hypothesis:
+            self._scatter_by_hypothesis(ax, px, py, inside)
+        else:
+            for status, colour in (("exited", "red"), ("error", "grey")):
+                mask = self.status == status
+                if np.any(mask):
+                    ax.scatter(px[mask], py[mask], marker="x", color=colour, s=30,
+                               label=f"{status} ({int(mask.sum())})")
+        if box is not None:
+            _draw_box(ax, box, x, y)
+        if np.any(~inside) or box is not None:
+            ax.legend(loc="best", fontsize="small")
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ran = f" ({len(self)} of {self.n_requested} ran)" if self.partial else ""
         ax.set_title(f"{int(inside.sum())} of {len(self)} cases inside{ran}")
         return ax
+
+
+    def _scatter_by_hypothesis(self, ax, px, py, inside):
+        if self.hypotheses is None:
+            raise ValueError("by_hypothesis=True needs cb.sweep(..., hypotheses=True)")
+        from .explain import first_violated
+
+        labels = np.array([first_violated(self.hypotheses, i) or "none"
+                           for i in range(len(self))], dtype=object)
+        markers = {"none": ("x", "black")}
+        palette = ["red", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+                   "tab:cyan", "tab:blue", "magenta"]
+        for j, name in enumerate(sorted(set(labels[~inside]) - {"none"})):
+            markers[name] = ("x", palette[j % len(palette)])
+        for name, (marker, colour) in markers.items():
+            mask = ~inside & (labels == name)
+            if np.any(mask):
+                text = "no hypothesis violated" if name == "none" else f"violates {name}"
+                ax.scatter(px[mask], py[mask], marker=marker, color=colour, s=36,
+                           label=f"left, {text} ({int(mask.sum())})")
+
+
+def _draw_box(ax, box, x, y):
+    """The `x`-`y` rectangle of a box ``{name: (lo, hi) or [value]}``."""
+    from matplotlib.patches import Rectangle
+
+    def ends(name):
+        entry = box[name]
+        if isinstance(entry, tuple):
+            return float(entry[0]), float(entry[1])
+        values = [float(v) for v in entry]
+        return min(values), max(values)
+
+    (x0, x1), (y0, y1) = ends(x), ends(y)
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="green", lw=2,
+                           label="certified box"))
 
 
 class SweepInterrupted(KeyboardInterrupt):

@@ -79,6 +79,7 @@ from .._validation import as_positive, as_time_grid
 from ..simulation.signals import as_signal
 from ..simulation.simulate import DEFAULTS, check_initial, initial_output, initial_states, simulate
 from .batch_loop import SOLVERS, CaseOutcome, group_key, outcome_of, run_group
+from .hypotheses import HypothesisChecks, check_cases
 from .result import SweepInterrupted, SweepResult
 from .space import Interval, as_space, sample_space
 
@@ -127,11 +128,14 @@ class _Params(dict):
 def _run_chunk(build, rows, T, f, options, callback=None):
     """Build and simulate the cases `rows` (list of parameter dicts).
 
-    Returns one ``(outcome, error, path)`` per case.  A case whose build or
+    Returns one ``(outcome, error, path)`` per case, or with
+    ``options["hypotheses"]`` (True or ``"lmi"``) ``(outcome, error, path, checks)`` with the
+    case's hypothesis checks (:mod:`.hypotheses`).  A case whose build or
     simulation raises keeps its error text; the others are unaffected.
     A :class:`_MissingParameterError` aborts (it concerns every case).
     """
     out = [None] * len(rows)
+    blocks = [None] * len(rows)
     groups = {}
     for i, params in enumerate(rows):
         try:
@@ -142,8 +146,10 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         except Exception as exc:  # noqa: BLE001 - reported per case
             out[i] = (None, _describe(exc), "none")
             continue
-        if clsys.spec.fusable:
-            groups.setdefault(group_key(clsys.spec), []).append((i, clsys, x0))
+        spec = clsys.spec
+        if spec.fusable:
+            blocks[i] = (spec.model, spec.law, spec.transform)
+            groups.setdefault(group_key(spec), []).append((i, clsys, x0))
         else:
             out[i] = _simulate_one(clsys, x0, T, f, options)
     done = [0]
@@ -157,7 +163,16 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         for i, result in zip((m[0] for m in members), _run_members(members, T, f, options, progress)):
             out[i] = result
         done[0] += len(members)
-    return out
+    hypotheses = options.get("hypotheses", False)
+    if not hypotheses:
+        return out
+    started = time.perf_counter()
+    checks = check_cases(blocks, [triple[0] for triple in out], T, lmi=hypotheses == "lmi")
+    share = (time.perf_counter() - started) / max(len(checks), 1)
+    for record in checks:
+        if record is not None:
+            record["seconds"] = share
+    return [triple + (record,) for triple, record in zip(out, checks)]
 
 
 def _build_case(build, params):
@@ -193,11 +208,12 @@ def _run_members(members, T, f, options, progress):
 
 def _simulate_one(clsys, x0, T, f, options):
     try:
-        response = simulate(clsys, T, x0, f, rtol=options["rtol"], atol=options["atol"],
+        response = simulate(clsys, T, x0=x0, f=f, rtol=options["rtol"], atol=options["atol"],
                             on_exit="return", exit_margin=options["exit_margin"])
     except Exception as exc:  # noqa: BLE001 - reported per case
         return (None, _describe(exc), "simulate")
-    return (outcome_of(response), None, "simulate")
+    model = clsys.spec.model
+    return (outcome_of(response, None if model is None else model.n), None, "simulate")
 
 
 def _describe(exc):
@@ -270,7 +286,8 @@ def _chunk_size(chunk_size, executor, checkpoint, count):
 
 def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=None,
           progress=True, corners=False, chunk_size=None, rtol=None, atol=None,
-          exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise"):
+          exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise",
+          hypotheses=False):
     """Simulate a family of closed loops over a parameter space.
 
     Parameters
@@ -321,6 +338,13 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
         ``"raise"`` (default) raises :class:`SweepInterrupted`, whose
         ``.result`` has the finished cases; ``"return"`` returns that
         partial result with a warning.
+    hypotheses : {False, True, "lmi"}, optional
+        Check for every case the hypotheses of the theorem its controller
+        comes from (:mod:`ctrlbounds.sweeps.hypotheses`: zero dynamics,
+        ``L B``, the law's Hurwitz conditions, the sector bound on the
+        visited region, ...); ``"lmi"`` adds the pointwise LMI (one SDP per
+        case).  ``to_pandas()`` then has a column per hypothesis and
+        ``explain()`` tabulates them against the verdicts.  Default False.
 
     Returns
     -------
@@ -380,6 +404,10 @@ def sweep(build, space, T, *, n=1000, sampler="sobol", seed=0, f=None, executor=
     space = as_space(space)
     T = _time_grid(T)
     options = _solver_options(method, rtol, atol, exit_margin)
+    if hypotheses not in (False, True, "lmi"):
+        raise ValueError(f"hypotheses must be False, True or 'lmi', got {hypotheses!r}")
+    if hypotheses:
+        options["hypotheses"] = hypotheses
     points = sample_space(space, n, sampler=sampler, seed=seed, corners=corners)
     names = tuple(space)
     rows = _case_rows(points, names)
@@ -559,7 +587,13 @@ def _collect(names, points, out, T, elapsed):
     channel = np.full(count, -1)
     status = np.empty(count, dtype="<U6")
     errors, paths = [], []
-    for i, (outcome, error, path) in enumerate(outcomes):
+    checks = None
+    if outcomes and all(len(entry) == 4 for entry in outcomes):
+        records = [entry[3] for entry in outcomes]
+        seconds = sum(r.get("seconds", 0.0) for r in records if r is not None)
+        checks = HypothesisChecks.from_records(
+            records, seconds, any(r is not None and r.get("lmi") is not None for r in records))
+    for i, (outcome, error, path, *_) in enumerate(outcomes):
         errors.append(error)
         paths.append(path)
         if outcome is None:
@@ -574,7 +608,7 @@ def _collect(names, points, out, T, elapsed):
         names=names, params={name: points[name][done] for name in names}, status=status,
         inside=inside, exit_channel=channel, error=tuple(errors),
         path=np.array(paths, dtype="<U8"), horizon=float(T[-1]), elapsed=elapsed,
-        index=done, n_requested=len(out), **arrays,
+        index=done, n_requested=len(out), hypotheses=checks, **arrays,
     )
 
 
@@ -690,12 +724,16 @@ def _compare(path, stored, wanted):
                      "use a new directory, or delete this one to start again")
 
 
-def _encode(triple):
-    outcome, error, path = triple
-    return {"outcome": None if outcome is None else dataclasses.asdict(outcome),
-            "error": error, "path": path}
+def _encode(entry):
+    outcome, error, path, *checks = entry
+    out = {"outcome": None if outcome is None else dataclasses.asdict(outcome),
+           "error": error, "path": path}
+    if checks:
+        out["checks"] = checks[0]
+    return out
 
 
 def _decode(case):
     outcome = case["outcome"]
-    return (None if outcome is None else CaseOutcome(**outcome), case["error"], case["path"])
+    entry = (None if outcome is None else CaseOutcome(**outcome), case["error"], case["path"])
+    return entry + (case["checks"],) if "checks" in case else entry
