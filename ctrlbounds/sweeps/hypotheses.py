@@ -17,7 +17,8 @@ where a formula exists and in numpy, vectorized over the cases of a chunk:
                         rule after (5_2)); Theorem 4: the filter's poles
 ``law_matches_plant``   Theorem 2: ``L A + L B Dx = 0`` (the law (2_6) was
                         built on this plant); Theorem 4: the law vanishes at
-                        the plant's poles (``Q(p) = det(pI - A)``)
+                        the plant's poles (``Q(p) = det(pI - A)``) and has
+                        a pole at each zero of the plant (``1/R(p)``)
 ``plant_hurwitz``       Theorem 4: ``A`` Hurwitz (assumed in section 6)
 ``controllable``        ``(A, B)`` (Theorems 3, 4)
 ``observable``          ``(L, A)`` (Theorems 3, 4)
@@ -219,12 +220,14 @@ def _theorem4(records, idx, cases):
         markov = [float((L @ np.linalg.matrix_power(A, k) @ B)[0, 0]) for k in range(n)]
         big = max(abs(x) for x in markov) or 1.0
         lead = next((x for x in markov if abs(x) > 1e-9 * big), 0.0)
+        law_poles = np.linalg.eigvals(law.Ac)
+        divides_R = all(np.min(np.abs(law_poles - z)) <= 1e-6 * max(1.0, abs(z)) for z in zeros)
         records[i].update(
             minimum_phase=bool(np.all(zeros.real < 0)),
             zeros=[[float(z.real), float(z.imag)] for z in zeros],
             lb_rank_sign=bool(lead * -float(law.De[0, 0]) > 0),
-            law_hurwitz=bool(np.all(np.linalg.eigvals(law.Ac).real < 0)),
-            law_matches_plant=bool(np.abs(C).max() <= 1e-6 * max(1.0, ref)),
+            law_hurwitz=bool(np.all(law_poles.real < 0)),
+            law_matches_plant=bool(np.abs(C).max() <= 1e-6 * max(1.0, ref) and divides_R),
             plant_hurwitz=bool(np.all(poles.real < 0)))
     _common(records, idx, np.stack([cases[i][0].A for i in idx]),
             np.stack([cases[i][0].B for i in idx]), np.stack([cases[i][0].L for i in idx]))

@@ -90,6 +90,9 @@ class SweepResult:
         ``0, 1, ...``; in a partial result the finished cases' positions).
     n_requested : int
         Number of cases the sweep asked for (default: all are here).
+    max_abs_x : ndarray of float
+        Largest ``|x(t)|`` of the plant's state per case (NaN where unknown:
+        errors, user plants simulated without matrices).
     hypotheses : HypothesisChecks or None
         The per-case hypothesis checks of ``cb.sweep(..., hypotheses=True)``
         (:mod:`ctrlbounds.sweeps.hypotheses`); None otherwise.
@@ -120,6 +123,7 @@ class SweepResult:
     index: Optional[np.ndarray] = None
     n_requested: Optional[int] = None
     hypotheses: Optional[object] = None
+    max_abs_x: Optional[np.ndarray] = None
 
     def __post_init__(self):
         object.__setattr__(self, "params", types.MappingProxyType(
@@ -128,6 +132,8 @@ class SweepResult:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         object.__setattr__(self, "error", tuple(self.error))
         count = self.status.size
+        max_x = np.full(count, np.nan) if self.max_abs_x is None else self.max_abs_x
+        object.__setattr__(self, "max_abs_x", _readonly(np.asarray(max_x, dtype=float)))
         index = np.arange(count) if self.index is None else np.asarray(self.index, dtype=int)
         requested = count if self.n_requested is None else int(self.n_requested)
         if index.shape != (count,) or np.any(np.diff(index) <= 0) or \
@@ -226,7 +232,7 @@ class SweepResult:
         """One row per case: a column per parameter, then the outcomes.
 
         Columns after the parameters: ``inside``, ``min_margin``,
-        ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
+        ``max_abs_u``, ``max_abs_eps``, ``max_abs_x``, ``t_exit``, ``exit_channel``,
         ``status``, ``error``, ``path``.  The index ``case`` is each
         case's position in the sweep (with gaps in a partial result, whose
         unrun cases have no row).  With ``hypotheses=True``: then
@@ -243,7 +249,7 @@ class SweepResult:
         columns = {name: np.asarray(self.params[name]) for name in self.names}
         columns.update({
             "inside": self.inside, "min_margin": self.min_margin, "max_abs_u": self.max_abs_u,
-            "max_abs_eps": self.max_abs_eps, "t_exit": self.t_exit,
+            "max_abs_eps": self.max_abs_eps, "max_abs_x": self.max_abs_x, "t_exit": self.t_exit,
             "exit_channel": self.exit_channel, "status": self.status.astype(object),
             "error": list(self.error), "path": self.path.astype(object),
         })

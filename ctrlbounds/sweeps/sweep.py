@@ -582,7 +582,8 @@ def _collect(names, points, out, T, elapsed):
     outcomes = [out[i] for i in done]
     count = len(outcomes)
     arrays = {name: np.full(count, np.nan) for name in ("min_margin", "max_abs_u",
-                                                          "max_abs_eps", "t_exit")}
+                                                          "max_abs_eps", "t_exit",
+                                                          "max_abs_x")}
     inside = np.zeros(count, dtype=bool)
     channel = np.full(count, -1)
     status = np.empty(count, dtype="<U6")
