@@ -143,3 +143,21 @@ def test_hypotheses_survive_a_checkpoint(tmp_path):
     with pytest.raises(ValueError, match="belongs to another sweep"):
         cb.sweep(explain_build, {"case": [0, 1]}, 2.0, n=2, sampler="grid", progress=False,
                  checkpoint=tmp_path)
+
+
+def test_max_abs_x_equals_simulate_and_plots():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    result = cb.sweep(explain_build, {"case": [0, 2]}, 3.0, n=2, sampler="grid",
+                      progress=False, hypotheses=True)
+    for i, case in enumerate([0, 2]):
+        clsys, x0 = explain_build({"case": case})
+        response = cb.simulate(clsys, np.linspace(0.0, 3.0, 2001), x0=x0, on_exit="return")
+        n = clsys.spec.model.n
+        expected = np.sqrt(np.max(np.sum(np.asarray(response.states)[:n] ** 2, axis=0)))
+        np.testing.assert_allclose(result.max_abs_x[i], expected, rtol=1e-5)
+    ax = result.plot_margins("case", "case", box={"case": (0.0, 1.0)}, by_hypothesis=True)
+    labels = ax.get_legend_handles_labels()[1]
+    assert "certified box" in labels
+    assert any(label.startswith("left, violates minimum_phase") for label in labels)
