@@ -29,8 +29,13 @@ def main(argv=None):
     parser.add_argument("--n", type=int, default=1024)
     parser.add_argument("--no-corners", action="store_true")
     parser.add_argument("--gammas", type=float, nargs="*", default=[1.0, 10.0, 100.0])
+    parser.add_argument("--resolution", type=float, default=1 / 64)
+    parser.add_argument("--lmi", action="store_true", help="(5_Th2) per case (one SDP each)")
+    parser.add_argument("--lmi-sample", type=int, default=64)
     args = parser.parse_args(argv)
-    study = robustness_study(n=args.n, corners=not args.no_corners, gammas=tuple(args.gammas))
+    study = robustness_study(n=args.n, corners=not args.no_corners, gammas=tuple(args.gammas),
+                             resolution=args.resolution, lmi=args.lmi,
+                             lmi_sample=args.lmi_sample)
     print(study.summary())
     for gamma, (scale, box, cert) in study.certified.items():
         print(f"\ngamma={gamma:g}: scale {scale}, {cert.summary()}")
@@ -45,7 +50,7 @@ def main(argv=None):
         table = res.to_pandas()
         left = table[table.status != "inside"]
         print(f"\n{name}: failures by violated hypotheses")
-        cols = ["minimum_phase", "lb_rank_sign", "law_hurwitz", "law_matches_plant",
+        cols = ["lmi", "minimum_phase", "lb_rank_sign", "law_hurwitz", "law_matches_plant",
                 "plant_hurwitz", "controllable", "observable", "sector"]
         print(left[[c for c in table.columns if c in res.names] + ["status", "t_exit"] + cols]
               .to_string(max_rows=80))

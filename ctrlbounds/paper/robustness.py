@@ -29,7 +29,7 @@ from .examples import (EX6_B, EX6_D, EX6_K1, EX6_K2, EX6_L, EX6_X0, EX7_A, EX7_B
                        example5_disturbance, example7_corridor)
 
 __all__ = ["EX6_SPACE", "EX6_NOMINAL", "EX7_SPACE", "Example6Build", "Example7Build",
-           "example6_case", "example7_case", "inside_box", "robustness_study",
+           "example6_case", "example7_case", "inside_box", "lmi_of_cases", "robustness_study",
            "RobustnessStudy"]
 
 #: Example 6's uncertainty box (section 5; ``B = b B_nominal``, ERRATA.md 12).
@@ -205,6 +205,15 @@ class RobustnessStudy:
                          f"left with all hypotheses holding: {fr['leaving_all_hold']} cases; "
                          f"hypothesis checks {res.hypotheses.elapsed:.3f} s of {res.elapsed:.1f} s")
             lines.append(str(res.explain()))
+            if "unexplained_lmi" in fr:
+                lmis = list(fr["unexplained_lmi"].values())
+                lines.append(f"  unexplained failures with (5_Th2) on their theta box: "
+                             f"{sum(x is True for x in lmis)} hold, {sum(x is False for x in lmis)} "
+                             f"fail, of {len(lmis)}")
+            if "lmi_sample" in fr:
+                lmis = list(fr["lmi_sample"].values())
+                lines.append(f"  plants certified one by one (first {len(lmis)} Sobol' cases): "
+                             f"{sum(x is True for x in lmis)}")
         for gamma, (s, box, cert) in self.certified.items():
             lines.append(f"gamma={gamma:g}: certified scale {s:.4f} of Example 6's box, "
                          f"{cert.blocks} LMIs, {cert.elapsed:.1f} s for the last certificate; "
@@ -225,8 +234,25 @@ def _fractions(result, box):
             "leaving_all_hold": int(np.sum(leaving & ~violating))}
 
 
+def lmi_of_cases(build, result, positions, T):
+    """(5_Th2) on each case's own theta box (``hypotheses="lmi"``) for some cases of a sweep.
+
+    Returns ``{position: True/False/None}``; the cases are built again.
+    """
+    from ..sweeps.hypotheses import check_cases
+
+    out = {}
+    for position in positions:
+        i = int(np.flatnonzero(result.index == position)[0])
+        params = {name: result.params[name][i].item() for name in result.names}
+        spec = build(params)[0].spec
+        record = check_cases([(spec.model, spec.law, spec.transform)], [None], T, lmi=True)[0]
+        out[int(position)] = record["lmi"]
+    return out
+
+
 def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7=16,
-                     resolution=1 / 64, progress=False):
+                     resolution=1 / 64, lmi=False, lmi_sample=0, progress=False):
     """Simulate, explain and certify the paper's robustness claims.
 
     Parameters
@@ -243,6 +269,13 @@ def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7
         Sobol' points of Example 7's box (plus its 8 corners).
     resolution : float
         Of the bisection on the box scale.
+    lmi : bool
+        Also check (5_Th2) per case on its theta box (one SDP per case:
+        ``hypotheses="lmi"``).  Without it, the LMI is still checked for the
+        failures that no structural hypothesis explains.
+    lmi_sample : int
+        Check the LMI also for this many of the Sobol' cases (the first
+        ones), for the fraction of plants certified one by one.
     progress : bool
 
     Returns
@@ -262,12 +295,13 @@ def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7
     build, space, nominal = example6_case()
     sweeps = {}
     start = time.perf_counter()
+    checks = "lmi" if lmi else True
     sweeps["ex6_sobol"] = cb.sweep(build, space, horizon, n=n, f=f, progress=progress,
-                                   hypotheses=True)
+                                   hypotheses=checks)
     if corners:
         grid = {k: [lo, hi] for k, (lo, hi) in space.items()}
         sweeps["ex6_corners"] = cb.sweep(build, grid, horizon, n=2 ** len(grid), sampler="grid",
-                                         f=f, progress=progress, hypotheses=True)
+                                         f=f, progress=progress, hypotheses=checks)
     times["ex6 sweeps"] = time.perf_counter() - start
     certified = {}
     for gamma in gammas:
@@ -291,4 +325,16 @@ def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7
     ex7_d = cb.lmi.certify_box(build7, d_box, K=EX7_K)
     fractions = {name: _fractions(res, box1 if name.startswith("ex6") else None)
                  for name, res in sweeps.items()}
+    start = time.perf_counter()
+    grid_t = np.linspace(0.0, horizon, 2001)
+    for name in ("ex6_sobol", "ex6_corners"):
+        if name not in sweeps or lmi:
+            continue
+        res = sweeps[name]
+        unexplained = res.explain().unexplained
+        fractions[name]["unexplained_lmi"] = lmi_of_cases(build, res, unexplained, grid_t)
+        if name == "ex6_sobol" and lmi_sample:
+            sample = lmi_of_cases(build, res, res.index[:lmi_sample], grid_t)
+            fractions[name]["lmi_sample"] = sample
+    times["per-case LMIs"] = time.perf_counter() - start
     return RobustnessStudy(sweeps, certified, fractions, ex7_message, ex7_d, times)

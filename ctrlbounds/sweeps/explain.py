@@ -5,11 +5,13 @@ Every case that left its corridor (or could not be simulated) is either
 * **predicted**: it violates a hypothesis of the theorem its controller
   comes from (the theory never promised it would stay), or
 * **unexplained**: every hypothesis that was checked holds.  If the
-  theorem's LMI was checked too (``hypotheses="lmi"``) and holds, the case
-  is a **counterexample to the theorem as stated**; if the LMI was not
-  checked, the structural hypotheses simply do not explain it (the LMI
-  may fail there: check it, or certify the box,
-  :func:`~ctrlbounds.lmi.certify_box`).
+  theorem's LMI was checked too (``hypotheses="lmi"``: (5_Th2) with one P
+  on the case's theta box) and holds, the case is a **counterexample to
+  the theorem as stated** -- with one caveat the docs spell out: (5_Th2)
+  on a bounded theta box bounds ``V`` only while theta stays in the box,
+  and Theorem 3 itself asks (5_Th2) for every theta, which no P satisfies
+  (``docs/certificates.md``).  If the LMI was not checked, the structural
+  hypotheses simply do not explain the case (the LMI may fail there).
 """
 
 from __future__ import annotations

@@ -27,8 +27,10 @@ where a formula exists and in numpy, vectorized over the cases of a chunk:
                         included) and times in ``[0, T]``; sampled: it can
                         refute the bound, not prove it (Theorem 3)
 ``lmi``                 optional (``hypotheses="lmi"``, one SDP per case):
-                        (5_Th2) with searched T1, T2 at the corridor's
-                        smallest theta ``min_t 1/dPhi/deps(0, t)`` (Theorem 3),
+                        (5_Th2), ``alpha = 0.01``, T1, T2 searched, one P on
+                        the vertices of the case's theta box
+                        ``[min_t, max_t] 1/dPhi/deps(0, t)`` over the output
+                        times (eps = 0 covered at every time; Theorem 3);
                         LMI_Th02's closed form ``K > alpha = K/2`` (Theorem 2)
 ======================  =====================================================
 
@@ -64,6 +66,8 @@ STATED = {
 }
 
 _RANK_TOL = 1e-10
+#: Decay rate of the per-case (5_Th2) (Example 6's).
+LMI_ALPHA = 0.01
 _SAMPLES = 64
 
 
@@ -265,7 +269,9 @@ def _sector(records, cases, radii, horizon, rng):
 
 
 def _lmi(records, cases, T):
-    from ..lmi import search_T, theta_bounds, theorem2_beta_min
+    """(5_Th2) with one P on the case's theta box, T1, T2 searched (one SDP per case)."""
+    from ..lmi import box_vertices, theorem2_beta_min, theta_bounds
+    from ..lmi.box_sdp import solve_box
 
     for i, case in enumerate(cases):
         if case is None:
@@ -275,8 +281,11 @@ def _lmi(records, cases, T):
         if theorem == "Theorem 3":
             K1 = law.Dy if law.Dy is not None else np.zeros((law.m, model.v))
             try:
-                theta = theta_bounds(phi, T).floor
-                cert = search_T(model, K1, law.De, theta, 0.01)
+                bounds = theta_bounds(phi, T)
+                pts = box_vertices(bounds.floor, bounds.need)
+                cert = solve_box([model], K1, law.De, None, None, pts, LMI_ALPHA, -1.0,
+                                 "(2_8)", margin=1e-6, bound=1e6, solver="CLARABEL",
+                                 fallback="SCS", solver_options=None)
                 records[i]["lmi"] = bool(cert.feasible)
             except (ValueError, np.linalg.LinAlgError):
                 records[i]["lmi"] = None
