@@ -252,7 +252,8 @@ def lmi_of_cases(build, result, positions, T):
 
 
 def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7=16,
-                     resolution=1 / 64, lmi=False, lmi_sample=0, progress=False):
+                     resolution=1 / 64, lmi=False, lmi_sample=0, disturbance="2_10",
+                     progress=False):
     """Simulate, explain and certify the paper's robustness claims.
 
     Parameters
@@ -276,6 +277,8 @@ def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7
     lmi_sample : int
         Check the LMI also for this many of the Sobol' cases (the first
         ones), for the fraction of plants certified one by one.
+    disturbance : {"2_10", "zero"}
+        ``f`` of (2_10) (the docs) or ``f = 0`` (fast).
     progress : bool
 
     Returns
@@ -286,12 +289,14 @@ def robustness_study(*, n=1024, corners=True, gammas=GAMMAS, horizon=HORIZON, n7
     --------
     A tiny run (``benchmarks/robustness_study.py`` runs the full one):
 
-    >>> study = robustness_study(n=2, corners=False, gammas=(), n7=1)
+    >>> study = robustness_study(n=2, corners=False, gammas=(), n7=1, disturbance="zero")
     >>> sorted(study.sweeps), study.ex7_certificate.startswith("refused")
     (['ex6_sobol', 'ex7'], True)
     """
     times = {}
-    f = example5_disturbance(horizon=horizon)
+    if disturbance not in ("2_10", "zero"):
+        raise ValueError(f"disturbance must be '2_10' or 'zero', got {disturbance!r}")
+    f = example5_disturbance(horizon=horizon) if disturbance == "2_10" else None
     build, space, nominal = example6_case()
     sweeps = {}
     start = time.perf_counter()
