@@ -162,8 +162,13 @@ class Certificate:
         if self.feasible and self.status != "feasible":
             raise ValueError(f"a certificate with status {self.status!r} cannot be feasible")
         object.__setattr__(self, "parameters", tuple(self.parameters))
-        for name in ("P", "theta", "T1", "T2", "max_eigs", "vertices"):
+        for name in ("P", "theta", "T1", "T2", "max_eigs"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        vertices = self.vertices
+        if vertices is not None:
+            vertices = np.asarray(vertices)
+            vertices = _frozen(vertices, dtype=float if vertices.dtype != object else None)
+        object.__setattr__(self, "vertices", vertices)
         object.__setattr__(self, "feasible", bool(self.feasible))
 
     @property
