@@ -21,19 +21,20 @@ ROOMS = {
     "transforms": {"corridors"},
     "models": set(),
     "integrators": set(),
-    "lmi": {"models", "transforms", "corridors"},
+    "families": {"transforms", "corridors"},
+    "lmi": {"models", "transforms", "corridors", "families"},
     "blocks": {"models", "transforms", "corridors"},
     "engine": {"blocks", "models", "transforms", "corridors"},
     "simulation": {"engine", "blocks", "models", "transforms", "corridors", "integrators"},
     "sweeps": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
-               "integrators", "lmi"},
+               "integrators", "lmi", "families"},
     "deployment": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
                    "integrators"},
     "plotting": {"simulation", "corridors", "transforms"},
 }
 
 #: Rooms that must not import python-control: the mathematics of the paper and the solvers.
-WITHOUT_CONTROL = ("corridors", "transforms", "models", "integrators", "lmi")
+WITHOUT_CONTROL = ("corridors", "transforms", "models", "integrators", "families", "lmi")
 
 
 def _room_of(path):

@@ -12,8 +12,9 @@ import ctrlbounds as cb
 from ctrlbounds.simulation import FunctionSignal
 from ctrlbounds.sweeps import Choice, Interval, SweepResult, sweep
 from ctrlbounds.integrators.batch_radau import radau_tableau, solve_batch_radau
-from ctrlbounds.sweeps.space import SAMPLERS, as_space, sample_space
-from ctrlbounds.sweeps.batch_loop import BatchLoop, structure_key
+from ctrlbounds.families.space import SAMPLERS, as_space, sample_space
+from ctrlbounds.families.structure import structure_key
+from ctrlbounds.sweeps.batch_loop import BatchLoop
 from ctrlbounds.simulation.signals import as_signal
 
 # --- Example 6, built from the public API (module level: picklable for Dask) -----------

@@ -8,7 +8,7 @@
 """
 
 from .result import SweepCase, SweepInterrupted, SweepResult
-from .space import Choice, Interval
+from ..families.space import Choice, Interval
 from .sweep import sweep
 
 __all__ = ["sweep", "SweepResult", "SweepCase", "SweepInterrupted", "Interval", "Choice"]

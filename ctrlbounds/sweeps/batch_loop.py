@@ -27,7 +27,6 @@ appended).
 
 from __future__ import annotations
 
-import types
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,10 +34,7 @@ import numpy as np
 from ..blocks.transform_block import saturation_limit
 from ..integrators.batch_rk import solve_batch
 from ..engine.loop import FusedLoop
-from ..corridors.bounds import Bound
-from ..corridors.corridor import Corridor
-from ..transforms.base import Transform
-from ..transforms.sigmoids import Sigmoid
+from ..families.structure import structure_key
 from ..integrators.batch_radau import solve_batch_radau
 
 __all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
@@ -68,6 +64,10 @@ class CaseOutcome:
         Exit time, NaN when the case stayed inside.
     exit_channel : int
         Channel that left, -1 when none.
+    max_abs_x : float
+        Largest ``|x(t)|`` (Euclidean norm of the plant state) over the
+        output times: the region the hypothesis checks look at; NaN when
+        the plant's state is not known.
     """
 
     inside: bool
@@ -76,15 +76,28 @@ class CaseOutcome:
     max_abs_eps: float
     t_exit: float
     exit_channel: int
+    max_abs_x: float = float("nan")
 
 
-def outcome_of(response):
-    """The :class:`CaseOutcome` of a :class:`~ctrlbounds.CorridorResponse`."""
+def outcome_of(response, n=None):
+    """The :class:`CaseOutcome` of a :class:`~ctrlbounds.CorridorResponse`.
+
+    `n`: the number of plant states (the first `n` states of the response),
+    for ``max_abs_x``; None leaves it NaN.
+    """
+    x = None if n is None else np.asarray(response.states)[:n]
     return _outcome(response.margin, response.signal("u"), response.signal("eps"),
-                    response.t_exit, response.exit_channel)
+                    response.t_exit, response.exit_channel, x)
 
 
-def _outcome(margin, u, eps, t_exit, exit_channel):
+def _max_norm(x):
+    """``max_t |x(t)|`` of ``(n, M)`` samples; NaN for None."""
+    if x is None or x.size == 0:
+        return float("nan") if x is None else 0.0
+    return float(np.sqrt(np.max(np.sum(x * x, axis=0))))
+
+
+def _outcome(margin, u, eps, t_exit, exit_channel, x=None):
     return CaseOutcome(
         inside=bool(t_exit is None and margin.size and np.all(margin > 0)),
         min_margin=float(np.min(margin)),
@@ -92,52 +105,11 @@ def _outcome(margin, u, eps, t_exit, exit_channel):
         max_abs_eps=float(np.max(np.abs(eps))),
         t_exit=float("nan") if t_exit is None else float(t_exit),
         exit_channel=-1 if exit_channel is None else int(exit_channel),
+        max_abs_x=_max_norm(x),
     )
 
 
 # -- grouping ------------------------------------------------------------------------
-#: Classes whose instances keep all their state in ``__dict__`` (keyed by contents).
-_BY_CONTENTS = (Bound, Corridor, Transform, Sigmoid)
-
-#: How deep :func:`structure_key` looks into nested objects before keying by identity.
-_KEY_DEPTH = 24
-
-
-def structure_key(value, depth=0):
-    """A hashable key equal for values that compute the same thing.
-
-    Numbers, strings and arrays are keyed by value; lists, tuples, dicts and
-    ctrlbounds' bounds, corridors, transforms and sigmoids (whose state is
-    their ``__dict__``) by their contents; plain Python functions (lambdas included)
-    by their code, globals, defaults and closure contents, so a ``build``
-    that writes ``lambda x, t: np.sin(x)`` or builds the same corridor anew
-    for every case still gives one group.  Anything else (or anything
-    nested deeper than 24 levels) is keyed by its identity: two such values
-    are never merged by mistake, at worst not merged.
-    """
-    if value is None or isinstance(value, (bool, int, float, complex, str, bytes)):
-        return (type(value).__name__, value)
-    if depth >= _KEY_DEPTH:
-        return ("id", id(value))
-    inner = depth + 1
-    if isinstance(value, np.ndarray):
-        return ("array", value.dtype.str, value.shape, value.tobytes())
-    if isinstance(value, (list, tuple)):
-        return (type(value).__name__,) + tuple(structure_key(v, inner) for v in value)
-    if isinstance(value, dict):
-        return ("dict",) + tuple(sorted((repr(k), structure_key(v, inner))
-                                        for k, v in value.items()))
-    if isinstance(value, types.FunctionType):
-        cells = tuple(structure_key(cell.cell_contents, inner) for cell in (value.__closure__ or ()))
-        return ("function", value.__code__, id(value.__globals__), cells,
-                structure_key(value.__defaults__, inner), structure_key(value.__kwdefaults__, inner))
-    if isinstance(value, types.MethodType):
-        return ("method", value.__func__, structure_key(value.__self__, inner))
-    if isinstance(value, _BY_CONTENTS):
-        return ("object", type(value), structure_key(vars(value), inner))
-    return ("id", id(value))
-
-
 def group_key(spec):
     """Key of the group a fusable closed loop belongs to.
 
@@ -554,9 +526,14 @@ def _complete_outcomes(loop, phi, solution, rows):
     max_u = (np.maximum(u.max(axis=(1, 2)), -u.min(axis=(1, 2))) if u.shape[1]
              else np.zeros(rows.size))
     max_eps = np.abs(eps).max(axis=(1, 2))
+    Wz = np.stack([loop.loops[i].Wz for i in rows.tolist()])            # (r, n, nz)
+    Wy = np.stack([loop.loops[i].Wy for i in rows.tolist()])            # (r, n, v)
+    x = np.einsum("rnk,rkt->rnt", Wz, w[:, :nz]) + np.einsum("rnk,rkt->rnt", Wy, y)
+    max_x = np.sqrt(np.max(np.sum(x * x, axis=1), axis=1))
     return [CaseOutcome(inside=bool(mm > 0), min_margin=float(mm), max_abs_u=float(mu),
-                        max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1)
-            for mm, mu, me in zip(min_margin, max_u, max_eps)]
+                        max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1,
+                        max_abs_x=float(mx))
+            for mm, mu, me, mx in zip(min_margin, max_u, max_eps, max_x)]
 
 
 def _case_outcome(loop, i, solution, limit):
@@ -585,4 +562,5 @@ def _case_outcome(loop, i, solution, limit):
     y = fused.phi.phi(eps, t)
     u = loop.law_maps[i] @ np.vstack([w, y])
     channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
-    return _outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel)
+    x = fused.Wz @ w[:loop.nz] + fused.Wy @ y
+    return _outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel, x)

@@ -106,6 +106,12 @@ class SweepResult:
         ``0, 1, ...``; in a partial result the finished cases' positions).
     n_requested : int
         Number of cases the sweep asked for (default: all are here).
+    max_abs_x : ndarray of float
+        Largest ``|x(t)|`` of the plant's state per case (NaN where unknown:
+        errors, user plants simulated without matrices).
+    hypotheses : HypothesisChecks or None
+        The per-case hypothesis checks of ``cb.sweep(..., hypotheses=True)``
+        (:mod:`ctrlbounds.sweeps.hypotheses`); None otherwise.
 
     Notes
     -----
@@ -148,6 +154,8 @@ class SweepResult:
     elapsed: float
     index: Optional[np.ndarray] = None
     n_requested: Optional[int] = None
+    hypotheses: Optional[object] = None
+    max_abs_x: Optional[np.ndarray] = None
 
     def __post_init__(self):
         object.__setattr__(self, "params", types.MappingProxyType(
@@ -156,6 +164,8 @@ class SweepResult:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         object.__setattr__(self, "error", tuple(self.error))
         count = self.status.size
+        max_x = np.full(count, np.nan) if self.max_abs_x is None else self.max_abs_x
+        object.__setattr__(self, "max_abs_x", _readonly(np.asarray(max_x, dtype=float)))
         index = np.arange(count) if self.index is None else np.asarray(self.index, dtype=int)
         requested = count if self.n_requested is None else int(self.n_requested)
         if index.shape != (count,) or np.any(np.diff(index) <= 0) or \
@@ -254,10 +264,13 @@ class SweepResult:
         """One row per case: a column per parameter, then the outcomes.
 
         Columns after the parameters: ``inside``, ``min_margin``,
-        ``max_abs_u``, ``max_abs_eps``, ``t_exit``, ``exit_channel``,
+        ``max_abs_u``, ``max_abs_eps``, ``max_abs_x``, ``t_exit``, ``exit_channel``,
         ``status``, ``error``, ``path``.  The index ``case`` is each
         case's position in the sweep (with gaps in a partial result, whose
-        unrun cases have no row).  Needs pandas
+        unrun cases have no row).  With ``hypotheses=True``: then
+        ``theorem``, one column per hypothesis (``minimum_phase``, ...;
+        True, False or None where it does not apply) and ``zeros``.
+        Needs pandas
         (``pip install ctrlbounds[pandas]``).
         """
         try:
@@ -268,13 +281,52 @@ class SweepResult:
         columns = {name: np.asarray(self.params[name]) for name in self.names}
         columns.update({
             "inside": self.inside, "min_margin": self.min_margin, "max_abs_u": self.max_abs_u,
-            "max_abs_eps": self.max_abs_eps, "t_exit": self.t_exit,
+            "max_abs_eps": self.max_abs_eps, "max_abs_x": self.max_abs_x, "t_exit": self.t_exit,
             "exit_channel": self.exit_channel, "status": self.status.astype(object),
             "error": list(self.error), "path": self.path.astype(object),
         })
+        if self.hypotheses is not None:
+            from .hypotheses import HYPOTHESES
+
+            columns["theorem"] = list(self.hypotheses.theorem)
+            for name in HYPOTHESES:
+                columns[name] = pd.array(list(self.hypotheses.values[name]), dtype="boolean")
+            columns["zeros"] = list(self.hypotheses.zeros)
         return pd.DataFrame(columns, index=pd.Index(np.asarray(self.index), name="case"))
 
-    def plot_margins(self, x, y, *, ax=None, log=True):
+    def explain(self):
+        """Tabulate inside/outside against the hypotheses that hold.
+
+        Needs ``cb.sweep(..., hypotheses=True)``.  Every failure is either
+        predicted by a violated hypothesis or unexplained (a
+        counterexample to the theorem as stated when its LMI was checked
+        and holds); see :mod:`ctrlbounds.sweeps.explain`.
+
+        Returns
+        -------
+        Explanation
+            ``print()`` it, or ``.to_pandas()``.
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> phi = cb.eps_transform(cb.Corridor(-1.0, 1.0), "logistic")
+        >>> def build(p):
+        ...     A, B, L = [[p["z"], 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[0.0, 1.0]]
+        ...     plant = cb.linear_plant(A, B, L)
+        ...     return cb.closed_loop(plant, phi, cb.state_feedback(A, B, L, 2.0)), [0.5, 0.0]
+        >>> res = cb.sweep(build, {"z": [-1.0, 1.0]}, 2.0, n=2, sampler="grid",
+        ...                progress=False, hypotheses=True)
+        >>> res.to_pandas()["minimum_phase"].tolist()
+        [True, False]
+        >>> len(res.explain().unexplained)
+        0
+        """
+        from .explain import explain
+
+        return explain(self)
+
+    def plot_margins(self, x, y, *, ax=None, log=True, box=None, by_hypothesis=False):
         """Scatter the cases over parameters `x` and `y`, coloured by margin.
 
         Inside cases are coloured by ``log10(min_margin)`` (or the margin
@@ -287,6 +339,13 @@ class SweepResult:
             Two numeric parameters of the sweep.
         ax : matplotlib Axes, optional
         log : bool
+        box : dict, optional
+            A box like the sweep's space (e.g. the ``certified_space`` of
+            :func:`~ctrlbounds.lmi.largest_certified_box`): its `x`-`y`
+            rectangle is drawn, labelled "certified".
+        by_hypothesis : bool
+            Colour the failures by the first hypothesis they violate
+            (needs ``hypotheses=True``); "none" for the unexplained ones.
 
         Returns
         -------
@@ -308,18 +367,59 @@ class SweepResult:
             dots = ax.scatter(px[inside], py[inside], c=value, s=12, cmap="viridis")
             ax.figure.colorbar(dots, ax=ax,
                                label="log10(min margin)" if log else "min margin")
-        for status, colour in (("exited", "red"), ("error", "grey")):
-            mask = self.status == status
-            if np.any(mask):
-                ax.scatter(px[mask], py[mask], marker="x", color=colour, s=30,
-                           label=f"{status} ({int(mask.sum())})")
-        if np.any(~inside):
-            ax.legend(loc="best")
+        if by_hypothesis:
+            self._scatter_by_hypothesis(ax, px, py, inside)
+        else:
+            for status, colour in (("exited", "red"), ("error", "grey")):
+                mask = self.status == status
+                if np.any(mask):
+                    ax.scatter(px[mask], py[mask], marker="x", color=colour, s=30,
+                               label=f"{status} ({int(mask.sum())})")
+        if box is not None:
+            _draw_box(ax, box, x, y)
+        if np.any(~inside) or box is not None:
+            ax.legend(loc="best", fontsize="small")
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ran = f" ({len(self)} of {self.n_requested} ran)" if self.partial else ""
         ax.set_title(f"{int(inside.sum())} of {len(self)} cases inside{ran}")
         return ax
+
+
+    def _scatter_by_hypothesis(self, ax, px, py, inside):
+        if self.hypotheses is None:
+            raise ValueError("by_hypothesis=True needs cb.sweep(..., hypotheses=True)")
+        from .explain import first_violated
+
+        labels = np.array([first_violated(self.hypotheses, i) or "none"
+                           for i in range(len(self))], dtype=object)
+        markers = {"none": ("x", "black")}
+        palette = ["red", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+                   "tab:cyan", "tab:blue", "magenta"]
+        for j, name in enumerate(sorted(set(labels[~inside]) - {"none"})):
+            markers[name] = ("x", palette[j % len(palette)])
+        for name, (marker, colour) in markers.items():
+            mask = ~inside & (labels == name)
+            if np.any(mask):
+                text = "no hypothesis violated" if name == "none" else f"violates {name}"
+                ax.scatter(px[mask], py[mask], marker=marker, color=colour, s=36,
+                           label=f"left, {text} ({int(mask.sum())})")
+
+
+def _draw_box(ax, box, x, y):
+    """The `x`-`y` rectangle of a box ``{name: (lo, hi) or [value]}``."""
+    from matplotlib.patches import Rectangle
+
+    def ends(name):
+        entry = box[name]
+        if isinstance(entry, tuple):
+            return float(entry[0]), float(entry[1])
+        values = [float(v) for v in entry]
+        return min(values), max(values)
+
+    (x0, x1), (y0, y1) = ends(x), ends(y)
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="green", lw=2,
+                           label="certified box"))
 
 
 class SweepInterrupted(KeyboardInterrupt):

@@ -77,10 +77,12 @@ import numpy as np
 
 from .._validation import as_positive, as_time_grid
 from ..simulation.signals import as_signal
+from ..simulation.options import SimulationOptions
 from ..simulation.simulate import DEFAULTS, check_initial, initial_output, initial_states, simulate
 from .batch_loop import SOLVERS, CaseOutcome, group_key, outcome_of, run_group
+from .hypotheses import HypothesisChecks, check_cases
 from .result import SweepInterrupted, SweepResult
-from .space import Interval, as_space, sample_space
+from ..families.space import Interval, as_space, sample_space
 
 __all__ = ["sweep"]
 
@@ -130,11 +132,14 @@ class _Params(dict):
 def _run_chunk(build, rows, T, f, options, callback=None):
     """Build and simulate the cases `rows` (list of parameter dicts).
 
-    Returns one ``(outcome, error, path)`` per case.  A case whose build or
+    Returns one ``(outcome, error, path)`` per case, or with
+    ``options.hypotheses`` (True or ``"lmi"``) ``(outcome, error, path, checks)`` with the
+    case's hypothesis checks (:mod:`.hypotheses`).  A case whose build or
     simulation raises keeps its error text; the others are unaffected.
     A :class:`_MissingParameterError` aborts (it concerns every case).
     """
     out = [None] * len(rows)
+    blocks = [None] * len(rows)
     groups = {}
     for i, params in enumerate(rows):
         try:
@@ -145,8 +150,11 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         except Exception as exc:  # noqa: BLE001 - reported per case
             out[i] = (None, _describe(exc), "none")
             continue
-        if clsys.spec.fusable and options.method in SOLVERS:
-            groups.setdefault(group_key(clsys.spec), []).append((i, clsys, x0))
+        spec = clsys.spec
+        if spec.fusable:
+            blocks[i] = (spec.model, spec.law, spec.transform)
+        if spec.fusable and options.solver.method in SOLVERS:
+            groups.setdefault(group_key(spec), []).append((i, clsys, x0))
         else:
             out[i] = _simulate_one(clsys, x0, T, f, options)
     done = [0]
@@ -160,7 +168,16 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         for i, result in zip((m[0] for m in members), _run_members(members, T, f, options, progress)):
             out[i] = result
         done[0] += len(members)
-    return out
+    hypotheses = options.hypotheses
+    if not hypotheses:
+        return out
+    started = time.perf_counter()
+    checks = check_cases(blocks, [triple[0] for triple in out], T, lmi=hypotheses == "lmi")
+    share = (time.perf_counter() - started) / max(len(checks), 1)
+    for record in checks:
+        if record is not None:
+            record["seconds"] = share
+    return [triple + (record,) for triple, record in zip(out, checks)]
 
 
 def _build_case(build, params):
@@ -184,8 +201,9 @@ def _run_members(members, T, f, options, progress):
         specs = [clsys.spec for _, clsys, _ in members]
         signal = as_signal(f, specs[0].model.l)
         outcomes = run_group(specs, [x0 for _, _, x0 in members], T, signal,
-                             method=options.method, rtol=options.rtol, atol=options.atol,
-                             exit_margin=options.exit_margin, callback=progress)
+                             method=options.solver.method, rtol=options.solver.rtol,
+                             atol=options.solver.atol, exit_margin=options.solver.exit_margin,
+                             callback=progress)
     except Exception as exc:  # noqa: BLE001 - reported per case
         return [(None, _describe(exc), "none")] * len(members)
     # A case the batch integrator could not finish is simulated on its own.
@@ -197,13 +215,15 @@ def _run_members(members, T, f, options, progress):
 def _simulate_one(clsys, x0, T, f, options):
     """One case by :func:`~ctrlbounds.simulate`: with the sweep's method unless it is a
     batch one (a case the batch solver could not finish goes to simulate's default)."""
-    method = None if options.method in SOLVERS else options.method
+    solver = options.solver
+    method = None if solver.method in SOLVERS else solver.method
     try:
-        response = simulate(clsys, T, f, x0, method=method, rtol=options.rtol,
-                            atol=options.atol, on_exit="return", exit_margin=options.exit_margin)
+        response = simulate(clsys, T, f, x0, method=method, rtol=solver.rtol, atol=solver.atol,
+                            on_exit="return", exit_margin=solver.exit_margin)
     except Exception as exc:  # noqa: BLE001 - reported per case
         return (None, _describe(exc), "simulate")
-    return (outcome_of(response), None, "simulate")
+    model = clsys.spec.model
+    return (outcome_of(response, None if model is None else model.n), None, "simulate")
 
 
 def _describe(exc):
@@ -240,9 +260,20 @@ def _check_options(build, executor, progress, chunk_size, method, checkpoint, on
         raise ValueError(f"on_interrupt must be one of {ON_INTERRUPT}, got {on_interrupt!r}")
 
 
-def _solver_options(method, rtol, atol, exit_margin):
-    """The sweep's :class:`~ctrlbounds.SimulationOptions` (validated there)."""
-    return DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin)
+@dataclasses.dataclass(frozen=True)
+class _SweepOptions:
+    """What every chunk needs besides its cases: the solver's options and the checks."""
+
+    solver: SimulationOptions
+    hypotheses: object = False  # False, True or "lmi"
+
+
+def _sweep_options(method, rtol, atol, exit_margin, hypotheses):
+    """Validated options: the solver's by :class:`~ctrlbounds.SimulationOptions`."""
+    if hypotheses not in (False, True, "lmi"):
+        raise ValueError(f"hypotheses must be False, True or 'lmi', got {hypotheses!r}")
+    solver = DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin)
+    return _SweepOptions(solver=solver, hypotheses=hypotheses)
 
 
 def _case_rows(points, names):
@@ -275,7 +306,8 @@ def _chunk_size(chunk_size, executor, checkpoint, count):
 
 def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=None,
           progress=True, corners=False, chunk_size=None, rtol=None, atol=None,
-          exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise"):
+          exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise",
+          hypotheses=False):
     """Simulate a family of closed loops over a parameter space.
 
     Parameters
@@ -286,7 +318,7 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
         its initial state, as for :func:`~ctrlbounds.simulate`).
     space : mapping
         ``name -> (low, high)`` for an interval, or a list of values; see
-        :func:`~ctrlbounds.sweeps.space.as_space`.
+        :func:`~ctrlbounds.families.space.as_space`.
     T : float or array_like
         Horizon (output times ``linspace(0, T, 2001)``) or the output times.
     f : None, callable, array_like or Signal, optional
@@ -294,7 +326,7 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
     n : int, optional
         Number of sampled cases (default 1000), ``>= 1``.
     sampler : {"sobol", "lhs", "random", "grid"}, optional
-        How the space is sampled (:func:`~ctrlbounds.sweeps.space.sample_space`).
+        How the space is sampled (:func:`~ctrlbounds.families.space.sample_space`).
     seed : int or None, optional
         Seed of the sampler (default 0: reproducible).
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
@@ -329,6 +361,13 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
         ``"raise"`` (default) raises :class:`SweepInterrupted`, whose
         ``.result`` has the finished cases; ``"return"`` returns that
         partial result with a warning.
+    hypotheses : {False, True, "lmi"}, optional
+        Check for every case the hypotheses of the theorem its controller
+        comes from (:mod:`ctrlbounds.sweeps.hypotheses`: zero dynamics,
+        ``L B``, the law's Hurwitz conditions, the sector bound on the
+        visited region, ...); ``"lmi"`` adds the pointwise LMI (one SDP per
+        case).  ``to_pandas()`` then has a column per hypothesis and
+        ``explain()`` tabulates them against the verdicts.  Default False.
 
     Returns
     -------
@@ -387,7 +426,7 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
     _check_options(build, executor, progress, chunk_size, method, checkpoint, on_interrupt)
     space = as_space(space)
     T = _time_grid(T)
-    options = _solver_options(method, rtol, atol, exit_margin)
+    options = _sweep_options(method, rtol, atol, exit_margin, hypotheses)
     points = sample_space(space, n, sampler=sampler, seed=seed, corners=corners)
     names = tuple(space)
     rows = _case_rows(points, names)
@@ -562,12 +601,19 @@ def _collect(names, points, out, T, elapsed):
     outcomes = [out[i] for i in done]
     count = len(outcomes)
     arrays = {name: np.full(count, np.nan) for name in ("min_margin", "max_abs_u",
-                                                          "max_abs_eps", "t_exit")}
+                                                          "max_abs_eps", "t_exit",
+                                                          "max_abs_x")}
     inside = np.zeros(count, dtype=bool)
     channel = np.full(count, -1)
     status = np.empty(count, dtype="<U6")
     errors, paths = [], []
-    for i, (outcome, error, path) in enumerate(outcomes):
+    checks = None
+    if outcomes and all(len(entry) == 4 for entry in outcomes):
+        records = [entry[3] for entry in outcomes]
+        seconds = sum(r.get("seconds", 0.0) for r in records if r is not None)
+        checks = HypothesisChecks.from_records(
+            records, seconds, any(r is not None and r.get("lmi") is not None for r in records))
+    for i, (outcome, error, path, *_) in enumerate(outcomes):
         errors.append(error)
         paths.append(path)
         if outcome is None:
@@ -582,7 +628,7 @@ def _collect(names, points, out, T, elapsed):
         names=names, params={name: points[name][done] for name in names}, status=status,
         inside=inside, exit_channel=channel, error=tuple(errors),
         path=np.array(paths, dtype="<U8"), horizon=float(T[-1]), elapsed=elapsed,
-        index=done, n_requested=len(out), **arrays,
+        index=done, n_requested=len(out), hypotheses=checks, **arrays,
     )
 
 
@@ -599,7 +645,8 @@ def _fingerprint(space, n, sampler, seed, corners, T, options, rows):
         "corners": bool(corners),
         "T": {"size": int(T.size), "first": float(T[0]), "last": float(T[-1])},
         "T_sha256": hashlib.sha256(np.ascontiguousarray(T, dtype=float).tobytes()).hexdigest(),
-        **{key: getattr(options, key) for key in ("method", "rtol", "atol", "exit_margin")},
+        **{key: getattr(options.solver, key) for key in ("method", "rtol", "atol", "exit_margin")},
+        **({"hypotheses": options.hypotheses} if options.hypotheses else {}),
         "cases": len(rows),
         "points_sha256": hashlib.sha256(repr(rows).encode()).hexdigest(),
     }
@@ -698,12 +745,16 @@ def _compare(path, stored, wanted):
                      "use a new directory, or delete this one to start again")
 
 
-def _encode(triple):
-    outcome, error, path = triple
-    return {"outcome": None if outcome is None else dataclasses.asdict(outcome),
-            "error": error, "path": path}
+def _encode(entry):
+    outcome, error, path, *checks = entry
+    out = {"outcome": None if outcome is None else dataclasses.asdict(outcome),
+           "error": error, "path": path}
+    if checks:
+        out["checks"] = checks[0]
+    return out
 
 
 def _decode(case):
     outcome = case["outcome"]
-    return (None if outcome is None else CaseOutcome(**outcome), case["error"], case["path"])
+    entry = (None if outcome is None else CaseOutcome(**outcome), case["error"], case["path"])
+    return entry + (case["checks"],) if "checks" in case else entry
