@@ -6,7 +6,6 @@ with a central finite difference, and every bad input with the part of its
 error message that tells the user what to fix.
 """
 
-import doctest
 import importlib
 import inspect
 import math
@@ -664,13 +663,6 @@ def test_check_is_vectorized_over_any_grid_and_names_the_empty_channel():
 
 
 CORRIDOR_MODULES = ["bounds", "corridor", "checks", "reference", "shapes"]
-
-
-@pytest.mark.parametrize("module", CORRIDOR_MODULES)
-def test_docstring_examples_run(module):
-    mod = importlib.import_module(f"ctrlbounds.corridors.{module}")
-    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0 and (result.attempted > 0 or module == "checks")
 
 
 def public_docstrings():

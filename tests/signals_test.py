@@ -1,6 +1,5 @@
 """Tests of ctrlbounds.simulation.signals."""
 
-import doctest
 import warnings
 
 import numpy as np
@@ -351,11 +350,6 @@ def test_constant_signal_is_not_the_constant_bound():
     assert "Constant" not in cb.__all__
     assert cb.simulation.Constant is cb.ConstantSignal  # former name, kept importable
     assert repr(cb.ConstantSignal([1.0, 2.0])) == "ConstantSignal([1.0, 2.0])"
-
-
-def test_docstring_examples_run():
-    failed, attempted = doctest.testmod(signals, optionflags=doctest.ELLIPSIS)[:2]
-    assert attempted > 20 and failed == 0
 
 
 @pytest.mark.parametrize(

@@ -106,6 +106,19 @@ def calls_in(log_dir):
     return len(list(pathlib.Path(log_dir).iterdir()))
 
 
+
+@pytest.fixture(autouse=True)
+def python_sigint():
+    """SIGINT is Python's KeyboardInterrupt in these tests (a Ctrl-C at a terminal).
+
+    A test runner's worker process, or a library an earlier test loaded, may have
+    left another handler (``SIG_IGN``); the sweep honours whatever is installed,
+    so the simulated Ctrl-C needs Python's own.
+    """
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
 @pytest.fixture(scope="module")
 def full():
     """The uninterrupted sweep, in this process, chunk by chunk as the faulty runs."""

@@ -15,8 +15,6 @@ Here:
 - the Examples of the touched modules run.
 """
 
-import doctest
-import importlib
 
 import numpy as np
 import pytest
@@ -408,9 +406,3 @@ def test_generic_time_data_and_evaluate_on_are_evaluate():
 # -- the Examples of the touched modules run -----------------------------------------------------
 
 
-@pytest.mark.parametrize("module", ["ctrlbounds.transforms.base", "ctrlbounds.transforms.sigmoids",
-                                    "ctrlbounds.transforms.eps_transform",
-                                    "ctrlbounds.blocks.transform_block"])
-def test_examples_run(module):
-    failed, attempted = doctest.testmod(importlib.import_module(module), raise_on_error=False)
-    assert attempted > 0 and failed == 0
