@@ -142,6 +142,20 @@ def _options(method, rtol, atol, measurement_noise):
             if value is not None}
 
 
+def _bisect(trial, good, bad, resolution):
+    """Halve the bracket between `good` (held) and `bad` (failed) down to ``resolution * good``.
+
+    Either may be the larger one; returns the final ``(good, bad)``.
+    """
+    while abs(bad - good) > resolution * good:
+        mid = 0.5 * (good + bad)
+        if trial(mid)[0]:
+            good = mid
+        else:
+            bad = mid
+    return good, bad
+
+
 def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, resolution=1e-3,
                          factor=1.05, anti_windup=None, tracking_time=None,
                          measurement_noise=None, method=None, rtol=None, atol=None):
@@ -228,13 +242,7 @@ def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, re
         raise ValueError(
             f"the corridor does not hold with |u| <= {hi:.6g} ({factor} times the unlimited "
             "peak): the limit is active between output times; pass a finer T or a larger factor")
-    lo = 0.0
-    while hi - lo > resolution * hi:
-        mid = 0.5 * (lo + hi)
-        if trial(mid)[0]:
-            hi = mid
-        else:
-            lo = mid
+    hi, lo = _bisect(trial, hi, 0.0, resolution)
     return SearchResult("U", hi, (lo, hi), searched, resolution, trial.simulations,
                         tuple(trial.tried),
                         f"bisection on (0, {searched[1]:.6g}]: |u| <= {hi:.6g} held, "
@@ -334,12 +342,7 @@ def largest_sample_period(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u
         return SearchResult("h", held_h, (held_h, float("inf")), searched, resolution,
                             trial.simulations, tuple(trial.tried),
                             "held with a single sample over the horizon")
-    while failed_h - held_h > resolution * held_h:
-        mid = 0.5 * (held_h + failed_h)
-        if trial(mid)[0]:
-            held_h = mid
-        else:
-            failed_h = mid
+    held_h, failed_h = _bisect(trial, held_h, failed_h, resolution)
     return SearchResult("h", held_h, (held_h, failed_h), searched, resolution, trial.simulations,
                         tuple(trial.tried),
                         f"doubling/halving from {h:.3g}, then bisection: h={held_h:.6g} held, "
