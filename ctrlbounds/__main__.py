@@ -59,7 +59,7 @@ def build_parser():
     rep = commands.add_parser(
         "reproduce", help="simulate the paper's examples and write its figures",
         description=("Simulate Examples 5-7 of the paper, write one PNG per figure, "
-                     "summary.csv and gamma.csv into --out, and print the tables. "
+                     "summary.csv, gamma.csv and deployment.csv into --out, and print the tables. "
                      "Exit status 1 if a run leaves its corridor."),
     )
     rep.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reproduction"),

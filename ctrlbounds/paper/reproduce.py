@@ -377,6 +377,7 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
             echo("\nDeployment (simulated): smallest |u| <= U and largest sampling period h "
                  "that keep the corridor (nan: none down to h_min)")
             echo(format_table(deploy_rows))
-        echo(f"\n{len(figures)} figures, {summary_path.name} and {gamma_path.name} in {out}; "
+        tables = [path.name for path in (summary_path, gamma_path, deploy_path) if path is not None]
+        echo(f"\n{len(figures)} figures, {', '.join(tables)} in {out}; "
              f"wall time {result.wall_s:.1f} s")
     return result
