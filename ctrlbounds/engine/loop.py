@@ -348,13 +348,14 @@ class EpsLoop(_Layout):
 
         return rhs
 
+    @functools.cached_property
     def law_map(self):
         """``S`` with ``[x; u; xi'] = S [w; y]``: a linear output with a :class:`LinearLaw`.
 
         ``x = Wz z + Wy y`` (exact coordinates) and the law of (2_6), (4_2)
         or (6_5) ``u = De eps + Dx x + Dy y + Cc xi``, ``xi' = Ac xi + Bc eps``
-        in one matrix, so that the loop costs one product before the plant's
-        update function.
+        in one matrix (computed once per loop, not per segment), so that the
+        loop costs one product before the plant's update function.
         """
         law, n, m, p, v, size = self._law, self.n, self.plant.m, self.p, self.v, self.size
         z, e, c, y = slice(0, p), slice(p, p + v), slice(p + v, size), slice(size, size + v)
@@ -377,7 +378,7 @@ class EpsLoop(_Layout):
         """:meth:`make_rhs` for a linear output and a linear law: one product, then the plant."""
         p, q, size, n = self.p, self.q, self.size, self.n
         e0, e1, nm = p, p + self.v, n + self.plant.m
-        evaluate, S, M = self.evaluate, self.law_map(), self._M
+        evaluate, S, M = self.evaluate, self.law_map, self._M
         update, pack = self.plant.update, self.plant.pack
         has_f, no_f = self.plant.l > 0, np.zeros(0)
         empty, concatenate = np.empty, np.concatenate

@@ -188,8 +188,6 @@ class PlantDynamics:
     C : (v, n) ndarray or None
         ``y = C x`` when the output is linear in the state; None for a
         nonlinear output ``y = h(t, x)``.
-    rhs : callable
-        ``rhs(t, x, u, f) -> (n,)``, that is ``update(t, x, pack(u, f))``.
     update : callable
         ``update(t, x, inputs) -> (n,)`` on the system's own input vector
         (checked: a bad value is a :class:`BlockError`).
@@ -215,7 +213,6 @@ class PlantDynamics:
     v: int
     model: Optional[PlantModel]
     C: Optional[np.ndarray]
-    rhs: Callable
     update: Callable
     pack: Callable
     outputs: Callable
@@ -223,6 +220,10 @@ class PlantDynamics:
     output_labels: tuple
     output_matrix: np.ndarray = None
     feedthrough: np.ndarray = None
+
+    def rhs(self, t, x, u, f):
+        """``x' = F(t, x, u, f)``, shape ``(n,)``: :attr:`update` on ``pack(u, f)``."""
+        return self.update(t, x, self.pack(u, f))
 
     @property
     def linear_output(self):
@@ -389,15 +390,12 @@ def plant_dynamics(plant, *, params=None, output=None):
     if model is not None and (C is None or not np.allclose(C, model.L, rtol=1e-12, atol=0)):
         model = None  # the matrices do not describe what the functions compute
 
-    def rhs(t, x, u, f):
-        return upd(t, x, pack(u, f))
-
     zeros_u = np.zeros(m)
 
     def outputs(t, x, f):
         return outf(t, x, pack(zeros_u, f))
 
-    return PlantDynamics(system=system, n=n, m=m, l=l, v=v, model=model, C=C, rhs=rhs,
+    return PlantDynamics(system=system, n=n, m=m, l=l, v=v, model=model, C=C,
                          update=upd, pack=pack,
                          outputs=outputs, y_index=y_pos,
                          output_labels=tuple(system.output_labels),
