@@ -254,6 +254,16 @@ class Bound(abc.ABC):
 
         return jet
 
+    def split_constant(self):
+        """Return ``(part, offset)`` with ``g(t) = part(t) + offset``.
+
+        ``part`` is None for a constant bound and ``offset`` None for no
+        constant term (an offset is a ``(size,)`` array).  Compilation uses
+        it to evaluate a reference shared by both bounds once
+        (:meth:`Corridor.compile`); the default is ``(self, None)``.
+        """
+        return self, None
+
     def __call__(self, t):
         return self.value(t)
 
@@ -301,6 +311,9 @@ class Constant(Bound):
     def compile(self):
         values, slopes = tuple(self.c.tolist()), (0.0,) * self.size
         return lambda t: (values, slopes)
+
+    def split_constant(self):
+        return None, self.c
 
     def __repr__(self):
         return f"Constant({self.c.tolist() if self.size > 1 else float(self.c[0])!r})"
@@ -415,6 +428,45 @@ class FunctionBound(Bound):
     def breakpoints(self, t0, t1):
         return _inside(self.kinks, t0, t1)
 
+    def compile(self):
+        """Compiled jet: the user's callables called on the float ``t``.
+
+        The same values as :meth:`jet`: the given derivative, or the central
+        difference of :func:`central_difference` (its one-sided form within
+        a step of a kink goes through :meth:`jet`).
+        """
+        value = self._scalar_caller(self.func, self.name)
+        if self.dfunc is not None:
+            slope = self._scalar_caller(self.dfunc, f"d{self.name}")
+            return lambda t: (value(t), slope(t))
+        kinks, general, bisect_left = self.kinks.tolist(), Bound.compile(self), bisect.bisect_left
+
+        def jet(t):
+            h = FD_STEP * max(1.0, abs(t))
+            if kinks:
+                k = bisect_left(kinks, t)
+                if (k < len(kinks) and kinks[k] - t < h) or (k and t - kinks[k - 1] < h):
+                    return general(t)
+            two_h = 2.0 * h
+            return value(t), tuple((a - b) / two_h for a, b in zip(value(t + h), value(t - h)))
+
+        return jet
+
+    def _scalar_caller(self, func, label):
+        """``call(t) -> tuple`` of `size` floats for one float ``t`` (checked like :meth:`value`)."""
+        size, call_once, real = self.size, self._call_once, (float, np.float64)
+
+        def call(t):
+            try:
+                out = func(t)
+            except Exception:  # noqa: BLE001 - _call_once raises the ValueError naming it
+                out = None
+            if out.__class__ in real:
+                return (float(out),) * size
+            return tuple(call_once(func, t, label).tolist())
+
+        return call
+
     def __repr__(self):
         kinks = f", kinks={self.kinks.tolist()!r}" if self.kinks.size else ""
         return f"FunctionBound({self.func!r}, derivative={self.dfunc!r}{kinks})"
@@ -503,8 +555,18 @@ class Interpolated(Bound):
         anchors, starts = self.anchor_values.T.tolist(), self.anchor_times.tolist()
         slopes = self.slopes.T.tolist()
 
+        bisect_right = bisect.bisect_right
+        if self.size == 1:
+            anchor1, slope1 = [a[0] for a in anchors], [(s[0],) for s in slopes]
+
+            def jet1(t):
+                k = bisect_right(times, t)
+                return (anchor1[k] + slope1[k][0] * (t - starts[k]),), slope1[k]
+
+            return jet1
+
         def jet(t):
-            k = bisect.bisect_right(times, t)
+            k = bisect_right(times, t)
             dt, slope = t - starts[k], slopes[k]
             return tuple(v + s * dt for v, s in zip(anchors[k], slope)), tuple(slope)
 
@@ -550,6 +612,29 @@ class Stacked(Bound):
                 np.concatenate([j[1] for j in jets], axis=0))
 
 
+def _offset_jet(part, offset):
+    """Compiled jet of ``part(t) + offset`` (``part`` None: the constant alone)."""
+    offsets = tuple(np.asarray(offset, dtype=float).tolist())
+    if part is None:
+        slopes = (0.0,) * len(offsets)
+        return lambda t: (offsets, slopes)
+    inner = part.compile()
+    if len(offsets) == 1:
+        (c,) = offsets
+
+        def jet1(t):
+            (v,), d = inner(t)
+            return (v + c,), d
+
+        return jet1
+
+    def jet(t):
+        v, d = inner(t)
+        return tuple(a + b for a, b in zip(v, offsets)), d
+
+    return jet
+
+
 def _common_size(*bounds):
     sizes = {b.size for b in bounds} - {1}
     if len(sizes) > 1:
@@ -579,7 +664,22 @@ class Sum(Bound):
     def breakpoints(self, t0, t1):
         return _union([term.breakpoints(t0, t1) for term in self.terms])
 
+    def split_constant(self):
+        parts, offset = [], np.zeros(self.size)
+        for term in self.terms:
+            part, constant = term.split_constant()
+            if part is not None:
+                parts.append(part)
+            if constant is not None:
+                offset = offset + constant
+        if len(parts) > 1:
+            return self, None
+        return (parts[0] if parts else None), offset
+
     def compile(self):
+        part, offset = self.split_constant()
+        if part is not self and (part is None or part.size == self.size):
+            return _offset_jet(part, offset)
         terms, size = [t.compile() for t in self.terms], self.size
 
         def jet(t):
@@ -626,8 +726,20 @@ class Scaled(Bound):
         value, slope = self.bound.jet(t)
         return self.factor * value, self.factor * slope
 
+    def split_constant(self):
+        part, offset = self.bound.split_constant()
+        if part is None:
+            return None, self.factor * offset
+        return self, None
+
     def compile(self):
         inner, c = self.bound.compile(), self.factor
+        if self.size == 1:
+            def jet1(t):
+                (v,), (d,) = inner(t)
+                return (c * v,), (c * d,)
+
+            return jet1
 
         def jet(t):
             v, d = inner(t)

@@ -59,6 +59,28 @@ def as_check_times(check_times):
     return times
 
 
+def _shared_jet(jet, size, low, high, v):
+    """``bounds(t)`` of ``(r + low, r + high)`` with ``r``'s compiled `jet` called once."""
+    low, high = (tuple(np.broadcast_to(0.0 if c is None else c, (v,)).tolist()) for c in (low, high))
+    if v == 1:
+        (a,), (b,) = low, high
+
+        def bounds1(t):
+            (r,), dr = jet(t)
+            return (r + a,), (r + b,), dr, dr
+
+        return bounds1
+
+    def bounds(t):
+        r, dr = jet(t)
+        if size < v:
+            r, dr = r * v, dr * v
+        return (tuple(x + c for x, c in zip(r, low)), tuple(x + c for x, c in zip(r, high)),
+                dr, dr)
+
+    return bounds
+
+
 class Corridor:
     """Time-varying box ``lower_i < y_i < upper_i``, eq. (2_20).
 
@@ -150,6 +172,40 @@ class Corridor:
         if lo.shape[0] != self.v or up.shape[0] != self.v:
             lo, dlo, up, dup = (np.array(self._shape(a, t)) for a in (lo, dlo, up, dup))
         return lo, up, dlo, dup
+
+    def compile(self):
+        """Return a fast ``bounds(t)`` for one float ``t``.
+
+        ``bounds(t)`` returns ``(lower, upper, dlower, dupper)``, each a tuple of ``v`` floats, equal to :meth:`evaluate`.  The
+        simulator calls it at every right-hand-side evaluation.  When both
+        bounds are one bound plus constants (``r - below``, ``r + above``
+        of :func:`~ctrlbounds.reference_corridor`), that bound is evaluated
+        once.
+        """
+        v = self.v
+        part, low = self._lower.split_constant()
+        other, high = self._upper.split_constant()
+        if part is not None and part is other:
+            return _shared_jet(part.compile(), part.size, low, high, v)
+        lower, upper = self._lower.compile(), self._upper.compile()
+        if self._lower.size == self._upper.size == v:
+            def bounds(t):
+                lo, dlo = lower(t)
+                up, dup = upper(t)
+                return lo, up, dlo, dup
+
+            return bounds
+
+        def broadcast(t):
+            lo, dlo = lower(t)
+            up, dup = upper(t)
+            if len(lo) < v:
+                lo, dlo = lo * v, dlo * v
+            if len(up) < v:
+                up, dup = up * v, dup * v
+            return lo, up, dlo, dup
+
+        return broadcast
 
     @property
     def bounds(self):

@@ -206,12 +206,19 @@ class EpsLoop(_Layout):
         if self._law is not None:
             return x, y, self._law.control(x, y, eps, xi), eps, xi
         f = disturbance.sample(t) if self.plant.l else np.zeros((0, t.size))
-        u = np.empty((self.plant.m, t.size))
-        for j in range(t.size):
-            tj = float(t[j])
-            inputs = self._inputs(eps[:, j], y[:, j], tj, x[:, j], f[:, j])
-            u[:, j] = self.controller.output(tj, xi[:, j], inputs)
-        return x, y, u, eps, xi
+        if self._reads_nonlinear_outputs:
+            inputs = np.column_stack([self._inputs(eps[:, j], y[:, j], float(t[j]), x[:, j], f[:, j])
+                                      for j in range(t.size)]) if t.size else np.zeros((0, 0))
+        else:  # eps, y and C x are columns of arrays: the assembler takes the whole grid
+            inputs = self._inputs(eps, y, t, x, f)
+        return x, y, self.controller.outputs_on_grid(t, xi, inputs), eps, xi
+
+    @functools.cached_property
+    def _reads_nonlinear_outputs(self):
+        """True when the controller reads a plant output that is not linear in the state."""
+        rows = self.plant.output_matrix
+        return any(kind == "plant" and np.any(np.isnan(rows[j]))
+                   for kind, j in self.controller.sources)
 
     def drift(self, t, w):
         """``|h(t, x) - Phi(eps, t)|`` along a trajectory (zeros for a linear output)."""
@@ -318,14 +325,17 @@ class EpsLoop(_Layout):
         eps_rate = eps_rate_function(v)
         linear = self.linear
         if linear:
-            M, W = self._M, self._W
+            M, W, Wy = self._M, self._W, self._W[:, p:]
         else:
             output_rate = self._output_rate()
 
         def rhs(t, w):
             eps = w[e0:e1]
             y, d_eps, d_t = evaluate(eps, t)
-            x = W @ concatenate((w[:p], y)) if linear else w[:p]
+            if not linear:
+                x = w[:p]
+            else:
+                x = W @ concatenate((w[:p], y)) if p else Wy @ y
             f = disturbance(t) if has_f else no_f
             xi = w[e1:]
             u, xi_dot = control(t, x, y, eps, xi, f)
@@ -342,7 +352,7 @@ class EpsLoop(_Layout):
             out[e0:e1] = eps_dot
             if q:
                 out[e1:] = xi_dot
-            if not _finite_sum(out[e0:e1], xi_dot):
+            if not _finite_sum(out[e0:]):
                 check(t, w, x, u, dx, xi_dot)
             return out
 

@@ -446,6 +446,13 @@ class ControllerDynamics:
     dynamics: Callable
     output: Callable
     u_index: np.ndarray
+    output_on_grid: Callable = None
+
+    def outputs_on_grid(self, t, xi, inputs):
+        """``u`` at the times `t` (M,), from ``xi`` (q, M) and the inputs (k, M): ``(m, M)``."""
+        if self.output_on_grid is not None:
+            return self.output_on_grid(t, xi, inputs)
+        return _pointwise(self.output, t, xi, inputs, self.u_index.size)
 
     @property
     def reads_plant_outputs(self):
@@ -559,4 +566,62 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
         def output(t, xi, inputs):
             return outf(t, xi, inputs)[u_pos]
     return ControllerDynamics(system=system, q=q, law=law, sources=sources,
-                              dynamics=upd, output=output, u_index=u_pos)
+                              dynamics=upd, output=output, u_index=u_pos,
+                              output_on_grid=_on_grid(raw_out, args, outf, u_pos))
+
+
+def _pointwise(func, t, X, V, size):
+    """``func(t_j, X[:, j], V[:, j])`` column by column: ``(size, M)``."""
+    out = np.empty((size, t.size))
+    for j in range(t.size):
+        out[:, j] = func(float(t[j]), X[:, j], V[:, j])
+    return out
+
+
+#: Columns (fractions of the grid) at which a vectorized evaluation is checked pointwise.
+_GRID_CHECKS = (0.0, 0.31, 0.5, 0.77, 1.0)
+
+
+def _on_grid(raw, args, checked, u_pos):
+    """``many(t, X, V) -> (m, M)``: an output function on a whole grid of times.
+
+    The user's function is called once on the arrays (``t`` of shape
+    ``(M,)``, ``X`` and ``V`` with one column per time), as numpy code
+    written for one point usually allows; the result is used only if it has
+    one column per time and equals the pointwise values (`checked`, the
+    guarded call) at five columns to ``1e-10 (1 + |u|)``.  A function that
+    raises on arrays, returns another shape or disagrees is called once per
+    time.  Only the response's signals are computed this way, never the
+    right-hand side.
+    """
+    size = None
+
+    def many(t, X, V):
+        nonlocal size
+        M = t.size
+        if size is None:
+            size = checked(float(t[0]), X[:, 0], V[:, 0]).size if M else len(u_pos)
+        if M >= 2 * len(_GRID_CHECKS):
+            value = _vectorized(raw, args, t, X, V, size)
+            if value is not None and all(
+                    np.all(np.abs(value[:, j] - ref) <= 1e-10 * (1.0 + np.abs(ref)))
+                    for j in {int(round(c * (M - 1))) for c in _GRID_CHECKS}
+                    for ref in [checked(float(t[j]), X[:, j], V[:, j])]):
+                return value[u_pos]
+        return _pointwise(checked, t, X, V, size)[u_pos]
+
+    return many
+
+
+def _vectorized(raw, args, t, X, V, size):
+    """``raw(t, X, V, *args)`` as a finite ``(size, M)`` float array, or None if it is not one."""
+    try:
+        with np.errstate(all="ignore"):
+            value = np.asarray(raw(t, X, V, *args), dtype=float)
+    except Exception:  # noqa: BLE001 - not vectorized: called pointwise instead
+        return None
+    if value.shape == t.shape and size == 1:
+        value = value.reshape(1, -1)
+    if value.shape != (size, t.size) or not np.all(np.isfinite(value)):
+        return None
+    return value

@@ -208,17 +208,22 @@ class EpsTransform(Transform):
         the compiled bounds and the sigmoid's scalar jet: the simulator's
         right-hand side calls it at every step.
         """
-        lower, upper = (b.compile() for b in self.corridor.bounds)
+        bounds = self.corridor.compile()
         jet, v = self.sigmoid.scalar_jet, self.v
-        empty = np.empty
+        empty, array = np.empty, np.array
+        if v == 1:
+            def evaluate1(eps, t):
+                (lo,), (up,), (dlo,), (dup,) = bounds(t)
+                e = eps.item(0)
+                s, sc, ds = jet(e)
+                width = up - lo
+                return (array((up - width * sc if e >= 0 else lo + width * s,)),
+                        array((width * ds,)), array((dlo * sc + dup * s,)))
+
+            return evaluate1
 
         def evaluate(eps, t):
-            lo, dlo = lower(t)
-            up, dup = upper(t)
-            if len(lo) < v:
-                lo, dlo = lo * v, dlo * v
-            if len(up) < v:
-                up, dup = up * v, dup * v
+            lo, up, dlo, dup = bounds(t)
             y, d_eps, d_t = empty(v), empty(v), empty(v)
             for i in range(v):
                 e = float(eps[i])

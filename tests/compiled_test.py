@@ -1,0 +1,164 @@
+"""The compiled evaluators equal the array ones they replace in the right-hand side.
+
+``Corridor.compile()`` and ``EpsTransform.compile()`` are what the
+simulator calls at every step (one float ``t``, Python floats); the array
+methods (``Corridor.evaluate``, ``EpsTransform.evaluate``) are what
+everything else uses.  Every shape of bound is compared at random times,
+at the kinks and within a difference step of them, at offsets far from
+zero, and with one and two channels.  The controller's output on the
+response's grid (called once on arrays when the user's function allows it)
+is compared with the function called point by point.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import ctrlbounds as cb
+from ctrlbounds.corridors.bounds import FD_STEP
+
+
+def _ramp(t):
+    return 1.0 + 0.5 * np.minimum(np.maximum(np.asarray(t) - 2.0, 0.0), 3.0)
+
+
+def _ramp_slope(t):
+    t = np.asarray(t)
+    return 0.5 * ((t >= 2.0) & (t < 5.0))
+
+
+CORRIDORS = {
+    "reference samples": lambda c: cb.reference_corridor(
+        ([0.0, 2.0, 5.0, 20.0], [c, c + 1.0, c + 1.0, c - 2.0]), 0.3, 0.7),
+    "reference callable with derivative": lambda c: cb.reference_corridor(
+        lambda t: c + _ramp(t), 0.2, dreference=_ramp_slope, kinks=[2.0, 5.0]),
+    "reference callable, central difference": lambda c: cb.reference_corridor(
+        lambda t: c + np.sin(t), 0.2),
+    "reference callable with kinks, central difference": lambda c: cb.reference_corridor(
+        lambda t: c + _ramp(t), 0.2, kinks=[2.0, 5.0]),
+    "reference, margins in time": lambda c: cb.reference_corridor(
+        c + cb.sinusoid(1.0, 0.5), cb.funnel(2.0, 0.3, 0.4), 0.5),
+    "two channels, shared reference": lambda c: cb.reference_corridor(
+        ([0.0, 3.0, 20.0], [[c, c + 1.0, c], [-c, -c, 1.0 - c]]), [0.2, 0.4], [0.3, 0.1]),
+    "one reference, two margins": lambda c: cb.reference_corridor(c + cb.sinusoid(1.0, 2.0),
+                                                                  [0.2, 0.4]),
+    "funnel scaled (2_9)": lambda c: cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5) + c, 0.8, 1.0)
+    if c == 0.0 else cb.Corridor(c - cb.funnel(4.01, 0.1, 0.5), c + cb.funnel(4.01, 0.1, 0.5)),
+    "user callables": lambda c: cb.Corridor(lambda t: c - 1.0 - np.exp(-t), c + 1.0),
+    "piecewise with kinks": lambda c: cb.Corridor(
+        cb.piecewise([cb.sinusoid(2.0, 1.0, c - 0.2, cos=True), c + 1.8], [2 * np.pi]),
+        cb.piecewise([cb.sinusoid(2.0, 1.0, c + 0.2, cos=True), c + 2.2], [2 * np.pi])),
+    "Example 6's (5_11)": lambda c: cb.corridor_5_11(2.0) if c == 0.0 else None,
+}
+KINKS = [2.0, 5.0, 3.0, 2 * np.pi]
+OFFSETS = [0.0, 1e3, 1e6]
+
+
+def _times():
+    near = [k + s * f * FD_STEP * max(1.0, k) for k in KINKS for s in (-1, 1) for f in (0.0, 0.5, 1.5)]
+    return sorted(set([0.0, 0.1, 1.0, 19.9] + KINKS + near))
+
+
+def _corridor(name, offset):
+    corridor = CORRIDORS[name](offset)
+    if corridor is None:
+        pytest.skip("no offset version")
+    return corridor
+
+
+def _close(compiled, arrays, scale):
+    np.testing.assert_allclose(np.array(compiled, dtype=float), arrays, rtol=1e-12,
+                               atol=1e-12 * (1.0 + scale))
+
+
+@pytest.mark.parametrize("offset", OFFSETS)
+@pytest.mark.parametrize("name", list(CORRIDORS))
+def test_compiled_corridor_equals_evaluate(name, offset):
+    corridor = _corridor(name, offset)
+    bounds = corridor.compile()
+    for t in _times():
+        got = bounds(float(t))
+        want = corridor.evaluate(float(t))
+        assert all(isinstance(part, tuple) and len(part) == corridor.v for part in got)
+        for g, w in zip(got, want):
+            _close(g, w, offset)
+
+
+@settings(max_examples=60, deadline=None)
+@given(t=st.floats(0.0, 20.0), name=st.sampled_from(list(CORRIDORS)[:-1]),
+       offset=st.sampled_from(OFFSETS))
+def test_compiled_corridor_equals_evaluate_anywhere(t, name, offset):
+    corridor = CORRIDORS[name](offset)
+    for g, w in zip(corridor.compile()(t), corridor.evaluate(t)):
+        _close(g, w, offset)
+
+
+def test_a_shared_reference_is_evaluated_once_per_call():
+    calls = []
+
+    def r(t):
+        calls.append(t)
+        return 5.0 + np.sin(t)
+
+    corridor = cb.reference_corridor(r, 0.5, dreference=np.cos)
+    bounds = corridor.compile()
+    calls.clear()
+    lo, up, dlo, dup = bounds(1.3)
+    assert calls == [1.3]
+    assert (lo[0], up[0]) == (5.0 + np.sin(1.3) - 0.5, 5.0 + np.sin(1.3) + 0.5)
+    assert dlo == dup == (np.cos(1.3),)
+
+
+def test_a_compiled_user_bound_that_fails_names_itself():
+    corridor = cb.reference_corridor(lambda t: np.sin(t) if t < 5 else "oops", 0.5,
+                                     check_times=np.linspace(0, 4, 41))
+    with pytest.raises(ValueError, match=r"reference\(t\)"):
+        corridor.compile()(6.0)
+
+
+@pytest.mark.parametrize("sigmoid", ["logistic", "rational", "exponential"])
+@pytest.mark.parametrize("name", ["reference samples", "two channels, shared reference",
+                                  "piecewise with kinks"])
+@pytest.mark.parametrize("offset", OFFSETS)
+def test_compiled_transform_equals_evaluate(sigmoid, name, offset):
+    phi = cb.eps_transform(_corridor(name, offset), sigmoid)
+    evaluate = phi.compile()
+    rng = np.random.default_rng(3)
+    for t in _times():
+        for eps in [np.zeros(phi.v), rng.normal(size=phi.v) * 5, np.full(phi.v, 40.0),
+                    np.full(phi.v, -700.0)]:
+            got = evaluate(eps, float(t))
+            want = phi.evaluate(eps, float(t))
+            for g, w in zip(got, want):
+                assert g.shape == (phi.v,)
+                _close(g, w, offset)
+
+
+# -- the controller's output on the response's grid -----------------------------------------
+
+
+def _plant():
+    return ct.nlsys(lambda t, x, u, p: [-x[0] + u[0] + 0.5 * np.sin(t)], lambda t, x, u, p: [x[0]],
+                    states=1, inputs=["u[0]"], outputs=["y[0]"], name="plant")
+
+
+CONTROLLERS = {
+    "vectorizes": lambda t, x, u, p: [-2.0 * np.tanh(u[0]) + 0.1 * np.cos(t)],
+    "raises on arrays": lambda t, x, u, p: [-2.0 * u[0] if t >= 0 else 0.0],
+    "wrong shape on arrays": lambda t, x, u, p: [-2.0 * float(np.sum(u)) / np.size(u)],
+    "right shape, wrong values": lambda t, x, u, p: -u[0] * np.linalg.norm(u) - u,
+}
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_controller_output_on_the_grid_equals_pointwise(name):
+    func = CONTROLLERS[name]
+    ctrl = ct.nlsys(None, func, inputs=["eps[0]"], outputs=["u[0]"], name="ctrl")
+    clsys = cb.closed_loop(_plant(), cb.eps_transform(cb.Corridor(-1.0, 1.0)), ctrl)
+    resp = cb.simulate(clsys, np.linspace(0.0, 3.0, 301), x0=[0.2])
+    eps, u = resp.signal("eps")[0], resp.signal("u")[0]
+    want = [float(np.ravel(func(t, np.zeros(0), np.array([e]), {}))[0])
+            for t, e in zip(resp.time, eps)]
+    np.testing.assert_allclose(u, want, rtol=1e-10, atol=1e-12)
