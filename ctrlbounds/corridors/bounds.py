@@ -681,6 +681,15 @@ class Sum(Bound):
         if part is not self and (part is None or part.size == self.size):
             return _offset_jet(part, offset)
         terms, size = [t.compile() for t in self.terms], self.size
+        if size == 1:
+            def jet1(t):
+                value = slope = 0.0
+                for term in terms:
+                    (v,), (d,) = term(t)
+                    value, slope = value + v, slope + d
+                return (value,), (slope,)
+
+            return jet1
 
         def jet(t):
             values, slopes = [0.0] * size, [0.0] * size
@@ -901,6 +910,13 @@ class SignSwitched(Bound):
 
     def compile(self):
         inner, c_pos, c_neg = self.g.compile(), self.c_pos, self.c_neg
+        if self.size == 1:
+            def jet1(t):
+                (g,), (dg,) = inner(t)
+                c = c_pos if g > 0 else c_neg
+                return (c * g,), (c * dg,)
+
+            return jet1
 
         def jet(t):
             g, dg = inner(t)

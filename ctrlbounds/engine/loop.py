@@ -326,6 +326,7 @@ class EpsLoop(_Layout):
         linear = self.linear
         if linear:
             M, W, Wy = self._M, self._W, self._W[:, p:]
+            unit = p == 0 and np.array_equal(M, np.eye(v))  # y = x: x = y, C x' = x'
         else:
             output_rate = self._output_rate()
 
@@ -334,25 +335,32 @@ class EpsLoop(_Layout):
             y, d_eps, d_t = evaluate(eps, t)
             if not linear:
                 x = w[:p]
+            elif p:
+                x = W @ concatenate((w[:p], y))
             else:
-                x = W @ concatenate((w[:p], y)) if p else Wy @ y
+                x = y if unit else Wy @ y
             f = disturbance(t) if has_f else no_f
             xi = w[e1:]
             u, xi_dot = control(t, x, y, eps, xi, f)
             dx = plant_rhs(t, x, u, f)
-            out = empty(size)
             if linear:
-                Mdx = M @ dx
-                out[:p] = Mdx[:p]
-                rate = Mdx[p:]
+                rate, start = (dx if unit else M @ dx), p
             else:
-                out[:p] = dx
-                rate = output_rate(t, x, dx)
-            eps_dot = eps_rate(rate - d_t, d_eps)                     # (2_3)
-            out[e0:e1] = eps_dot
+                rate, start = output_rate(t, x, dx), 0
+            eps_dot = eps_rate(rate, start, d_t, d_eps)               # (2_3)
+            out = empty(size)
+            if p:
+                out[:p] = rate[:p] if linear else dx
+            if v == 1:  # a float
+                out[e0] = eps_dot
+                finite = eps_dot - eps_dot == 0.0
+            else:
+                out[e0:e1] = eps_dot
+                finite = _finite_sum(eps_dot)
             if q:
                 out[e1:] = xi_dot
-            if not _finite_sum(out[e0:]):
+                finite = finite and _finite_sum(xi_dot)
+            if not finite:
                 check(t, w, x, u, dx, xi_dot)
             return out
 
@@ -360,18 +368,22 @@ class EpsLoop(_Layout):
 
     @functools.cached_property
     def law_map(self):
-        """``S`` with ``[x; u; xi'] = S [w; y]``: a linear output with a :class:`LinearLaw`.
+        """``S`` with ``[x; v; xi'] = S [w; y; f]``: a linear output with a :class:`LinearLaw`.
 
-        ``x = Wz z + Wy y`` (exact coordinates) and the law of (2_6), (4_2)
-        or (6_5) ``u = De eps + Dx x + Dy y + Cc xi``, ``xi' = Ac xi + Bc eps``
-        in one matrix (computed once per loop, not per segment), so that the
-        loop costs one product before the plant's update function.
+        ``x = Wz z + Wy y`` (exact coordinates), ``v`` the plant's input
+        vector (``u`` and ``f`` at their positions, what ``pack`` builds),
+        and the law of (2_6), (4_2) or (6_5) ``u = De eps + Dx x + Dy y +
+        Cc xi``, ``xi' = Ac xi + Bc eps``, in one matrix (computed once per
+        loop, not per segment), so that the loop costs one product before
+        the plant's update function.
         """
-        law, n, m, p, v, size = self._law, self.n, self.plant.m, self.p, self.v, self.size
+        law, n, p, v, size = self._law, self.n, self.p, self.v, self.size
+        plant = self.plant
+        ni = plant.u_positions.size + plant.f_positions.size
         z, e, c, y = slice(0, p), slice(p, p + v), slice(p + v, size), slice(size, size + v)
-        S = np.zeros((n + m + self.q, size + v))
+        S = np.zeros((n + ni + self.q, size + v + plant.l))
         S[:n, z], S[:n, y] = self.Wz, self.Wy
-        U = S[n:n + m]
+        U = np.zeros((plant.m, size + v))
         U[:, e] = law.De
         if law.Dx is not None:
             U[:, z] += law.Dx @ self.Wz
@@ -380,35 +392,47 @@ class EpsLoop(_Layout):
             U[:, y] += law.Dy
         if law.Cc is not None:
             U[:, c] = law.Cc
+        S[n + plant.u_positions, : size + v] = U
+        S[n + plant.f_positions, size + v + np.arange(plant.l)] = 1.0
         if law.Ac is not None:
-            S[n + m:, c], S[n + m:, e] = law.Ac, law.Bc
+            S[n + ni:, c], S[n + ni:, e] = law.Ac, law.Bc
+        S.setflags(write=False)
         return S
 
     def _law_rhs(self, disturbance):
         """:meth:`make_rhs` for a linear output and a linear law: one product, then the plant."""
-        p, q, size, n = self.p, self.q, self.size, self.n
-        e0, e1, nm = p, p + self.v, n + self.plant.m
+        p, q, size, n, v = self.p, self.q, self.size, self.n, self.v
+        e0, e1 = p, p + v
+        ni = n + self.plant.u_positions.size + self.plant.f_positions.size
+        u_rows = n + self.plant.u_positions
         evaluate, S, M = self.evaluate, self.law_map, self._M
-        update, pack = self.plant.update, self.plant.pack
+        update = self.plant.update
         has_f, no_f = self.plant.l > 0, np.zeros(0)
         empty, concatenate = np.empty, np.concatenate
         check = self._diagnose
-        eps_rate = eps_rate_function(self.v)
+        eps_rate = eps_rate_function(v)
 
         def rhs(t, w):
             eps = w[e0:e1]
             y, d_eps, d_t = evaluate(eps, t)
-            X = S @ concatenate((w, y))                                # x, u, xi'
-            x = X[:n]
-            dx = update(t, x, pack(X[n:nm], disturbance(t) if has_f else no_f))
+            X = S @ concatenate((w, y, disturbance(t) if has_f else no_f))   # x, v, xi'
+            dx = update(t, X[:n], X[n:ni])
             Mdx = M @ dx                                               # z', C x'
+            rate = eps_rate(Mdx, p, d_t, d_eps)                        # (2_3)
             out = empty(size)
-            out[:p] = Mdx[:p]
-            out[e0:e1] = eps_rate(Mdx[p:] - d_t, d_eps)                # (2_3)
+            if p:
+                out[:p] = Mdx[:p]
+            # one channel: a float; NaN anywhere in x' reaches C x' (0 * NaN is NaN)
+            if v == 1:
+                out[e0] = rate
+                finite = rate - rate == 0.0
+            else:
+                out[e0:e1] = rate
+                finite = _finite_sum(rate)
             if q:
-                out[e1:] = X[nm:]
-            if not _finite_sum(out[e0:]):
-                check(t, w, x, X[n:nm], dx, X[nm:])
+                out[e1:] = X[ni:]
+            if not finite:
+                check(t, w, X[:n], X[u_rows], dx, X[ni:])
             return out
 
         return rhs
@@ -473,22 +497,24 @@ RATE_BOUND = 1e100
 
 
 def eps_rate_function(v):
-    """``rate(num, d_eps) -> eps'``: ``num / (dPhi/deps)`` of (2_3), bounded by :data:`RATE_BOUND`.
+    """``rate(values, start, d_t, d_eps) -> eps'`` of (2_3), bounded by :data:`RATE_BOUND`.
 
-    ``dPhi/deps`` underflows to 0 only far beyond the exit threshold; there the
+    ``eps' = (values[start:] - dPhi/dt) / (dPhi/deps)`` with ``values[start:]``
+    the ``C x'`` (or ``dh/dx x' + dh/dt``) of the loop.  ``dPhi/deps`` underflows to 0 only far beyond the exit threshold; there the
     rate is capped at ``RATE_BOUND`` in magnitude (the sign of ``num``).  One
     channel, the common case, is computed on Python floats (a quarter of the
     cost of the four small-array operations of the general case).
     """
     if v == 1:
-        def rate(num, d_eps):
-            n, d = num.item(0), d_eps.item(0)
+        def rate(values, start, d_t, d_eps):
+            n, d = values.item(start) - d_t.item(0), d_eps.item(0)
             floor = abs(n) / RATE_BOUND
             return n / (d if d > floor else (floor if floor > 0.0 else _TINY))
         return rate
     maximum, absolute = np.maximum, np.abs
 
-    def rates(num, d_eps):
+    def rates(values, start, d_t, d_eps):
+        num = values[start:] - d_t
         return num / maximum(maximum(d_eps, absolute(num) / RATE_BOUND), _TINY)
     return rates
 
@@ -507,9 +533,7 @@ def _difference_step(t, x, dx):
 def _finite_sum(*arrays):
     """True when the entries of `arrays` are all finite (one float sum each; cheap for small ones)."""
     for a in arrays:
-        total = 0.0
-        for value in a.tolist():
-            total += value
+        total = sum(a.tolist())
         if total - total != 0.0:
             return False
     return True
@@ -607,7 +631,7 @@ class FusedLoop(_Layout):
             out = empty(size)
             out[:nz] = Mdx[:nz]
             # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
-            out[nz:nz + v] = eps_rate(Mdx[nz:] - d_t, d_eps)           # (2_3)
+            out[nz:nz + v] = eps_rate(Mdx, nz, d_t, d_eps)              # (2_3)
             if Ac is not None:
                 out[nz + v:] = Ac @ w[nz + v:] + Bc @ eps
             return out

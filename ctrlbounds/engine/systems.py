@@ -138,7 +138,7 @@ def _guarded(func, args, role, name, what, size):
     :class:`BlockError` naming the block, the time and the state.
     """
 
-    ndarray, float64, shape = np.ndarray, np.dtype(float), (size,)
+    ndarray, float64, shape, array = np.ndarray, np.dtype(float), (size,), np.array
 
     def call(t, x, inputs):
         try:
@@ -150,8 +150,17 @@ def _guarded(func, args, role, name, what, size):
                 f"the {what} of the {role} {name!r} raised {type(exc).__name__}: {exc} "
                 f"(at t={t:.9g}, state [{_vector(x)}], inputs [{_vector(inputs)}])"
             ) from exc
-        if value.__class__ is ndarray and value.shape == shape and value.dtype == float64:
-            return value
+        cls = value.__class__
+        if cls is ndarray:
+            if value.shape == shape and value.dtype == float64:
+                return value
+        elif cls is list and len(value) == size:  # the common [a, b] of user functions
+            try:
+                converted = array(value, dtype=float64)
+            except (TypeError, ValueError):  # complex or ragged: the checks below say so
+                converted = None
+            if converted is not None and converted.shape == shape:
+                return converted
         value = np.asarray(value)
         if value.dtype.kind not in "fiub" or value.size != size:
             raise BlockError(
@@ -204,6 +213,9 @@ class PlantDynamics:
         probing), NaN where output ``j`` is not linear in the state.
     feedthrough : (noutputs,) ndarray
         The first input each output depends on directly, -1 for none.
+    u_positions, f_positions : ndarray
+        Positions of ``u[i]`` and ``f[j]`` in the system's input vector
+        (what :attr:`pack` does).
     """
 
     system: Any
@@ -220,6 +232,8 @@ class PlantDynamics:
     output_labels: tuple
     output_matrix: np.ndarray = None
     feedthrough: np.ndarray = None
+    u_positions: np.ndarray = None
+    f_positions: np.ndarray = None
 
     def rhs(self, t, x, u, f):
         """``x' = F(t, x, u, f)``, shape ``(n,)``: :attr:`update` on ``pack(u, f)``."""
@@ -399,7 +413,8 @@ def plant_dynamics(plant, *, params=None, output=None):
                          update=upd, pack=pack,
                          outputs=outputs, y_index=y_pos,
                          output_labels=tuple(system.output_labels),
-                         output_matrix=output_matrix, feedthrough=feedthrough)
+                         output_matrix=output_matrix, feedthrough=feedthrough,
+                         u_positions=u_pos, f_positions=f_pos)
 
 
 def _output_matrix(declared, probed, name):

@@ -480,6 +480,10 @@ class Signal(abc.ABC):
 
         return _checked(self.name, self.size, point)
 
+    def _constant_on(self, t0, t1):
+        """The value if the signal is constant on ``(t0, t1)`` (a held one), else None."""
+        return None
+
     def __add__(self, other):
         if not isinstance(other, Signal):
             return NotImplemented
@@ -542,6 +546,9 @@ class ConstantSignal(Signal):
     def on_segment(self, t0, t1):
         value = self.value.copy()
         return lambda t: value
+
+    def _constant_on(self, t0, t1):
+        return self.value
 
     def breakpoints(self, t0, t1):
         return _inside(_NO_BREAKPOINTS, t0, t1)
@@ -609,8 +616,11 @@ class PiecewiseConstant(Signal):
         return _inside(self._jumps, t0, t1)
 
     def on_segment(self, t0, t1):
-        value = self.sample(np.array([float(t0)]))[:, 0].copy()
+        value = self._constant_on(t0, t1).copy()
         return lambda t: value
+
+    def _constant_on(self, t0, t1):
+        return self.sample(np.array([float(t0)]))[:, 0]
 
     def map(self, func):
         """The held signal of ``func(values)``.
@@ -928,8 +938,24 @@ class SumSignal(Signal):
         return _values(self.name, sum(p.sample(times) for p in self.parts), times, self.size,
                        point=False)
 
+    def _constant_on(self, t0, t1):
+        values = [p._constant_on(t0, t1) for p in self.parts]
+        return None if any(v is None for v in values) else sum(values)
+
     def on_segment(self, t0, t1):
-        fast = [p.on_segment(t0, t1) for p in self.parts]
+        held = [part for part in self.parts if part._constant_on(t0, t1) is not None]
+        with np.errstate(over="ignore"):
+            offset = sum(part._constant_on(t0, t1) for part in held) if held else None
+        if offset is not None and np.all(np.isfinite(offset)):
+            # the held parts folded into one value per segment (an overflow is not folded:
+            # the check below then reports it at the time it is evaluated)
+            fast = [part.on_segment(t0, t1) for part in self.parts if part not in held]
+            value = np.array(offset, dtype=float)
+            fast.append(lambda t: value)
+        else:
+            fast = [part.on_segment(t0, t1) for part in self.parts]
+        if len(fast) == 1:
+            return fast[0]
         if len(fast) == 2:
             first, second = fast
 
