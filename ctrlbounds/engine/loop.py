@@ -93,6 +93,25 @@ class _Layout:
         """``(plant part, eps, xi)`` views of a state or an ``(size, M)`` trajectory."""
         return w[: self.p], w[self.eps], w[self.xi]
 
+    @functools.cached_property
+    def evaluate(self):
+        """``evaluate(eps, t) -> (y, dPhi/deps, dPhi/dt)`` for the right-hand sides.
+
+        The transform compiled for one ``(v,)`` eps and one float t
+        (``phi.compile()``); for one channel the two derivatives are floats
+        (``phi.compile_scalar()``: two arrays fewer per call), what
+        :func:`eps_rate_function` takes.
+        """
+        if self.v != 1:
+            return self.phi.compile()
+        scalar, array = self.phi.compile_scalar(), np.array
+
+        def evaluate1(eps, t):
+            y, d_eps, d_t = scalar(eps.item(0), t)
+            return array((y,)), d_eps, d_t
+
+        return evaluate1
+
 
 class EpsLoop(_Layout):
     """The closed loop of (2_3) for a :class:`~ctrlbounds.engine.systems.PlantDynamics`.
@@ -119,11 +138,6 @@ class EpsLoop(_Layout):
         super().__init__(self.n - self.v if self.linear else self.n, self.v, self.q)
         self._inputs = self._input_assembler()
         self._law = self._direct_law()
-
-    @functools.cached_property
-    def evaluate(self):
-        """The transform compiled for one ``(v,)`` eps and one float t (``phi.compile()``)."""
-        return self.phi.compile()
 
     # -- coordinates --------------------------------------------------------
     def initial_state(self, x0, xi0, t0):
@@ -304,7 +318,7 @@ class EpsLoop(_Layout):
         p, v, q, size = self.p, self.v, self.q, self.size
         e0, e1 = p, p + v
         evaluate = self.evaluate
-        plant_rhs = self.plant.rhs
+        update, pack = self.plant.update, self.plant.pack
         if held is not None:
             frozen = np.zeros(q)
 
@@ -342,7 +356,7 @@ class EpsLoop(_Layout):
             f = disturbance(t) if has_f else no_f
             xi = w[e1:]
             u, xi_dot = control(t, x, y, eps, xi, f)
-            dx = plant_rhs(t, x, u, f)
+            dx = update(t, x, pack(u, f))
             if linear:
                 rate, start = (dx if unit else M @ dx), p
             else:
@@ -506,8 +520,8 @@ def eps_rate_function(v):
     cost of the four small-array operations of the general case).
     """
     if v == 1:
-        def rate(values, start, d_t, d_eps):
-            n, d = values.item(start) - d_t.item(0), d_eps.item(0)
+        def rate(values, start, d_t, d):  # d_t, d: floats (EpsLoop.evaluate)
+            n = values.item(start) - d_t
             floor = abs(n) / RATE_BOUND
             return n / (d if d > floor else (floor if floor > 0.0 else _TINY))
         return rate
@@ -561,11 +575,6 @@ class FusedLoop(_Layout):
         self.N, self.Wz, self.Wy = output_coordinates(model.L)
         self.nz = self.n - self.v
         super().__init__(self.nz, self.v, self.q)
-
-    @functools.cached_property
-    def evaluate(self):
-        """The transform compiled for one ``(v,)`` eps and one float t (``phi.compile()``)."""
-        return self.phi.compile()
 
     def initial_state(self, x0, xi0, t0):
         """``w0 = (N x0, Phi^-1(L x0, t0), xi0)``; `x0` must be inside (checked by the caller)."""

@@ -30,6 +30,7 @@ not, and why:
 
 from __future__ import annotations
 
+import bisect
 from typing import NamedTuple
 
 import numpy as np
@@ -113,6 +114,7 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
         return Segment(np.concatenate(ts), np.concatenate(ys, axis=1), status, float(t_end),
                        np.array(w_end, dtype=float), message, steps)
 
+    times, bisect_right = t_eval.tolist(), bisect.bisect_right
     g_old = leaving(w)
     if not g_old > 0:
         return result(1, a, w, "the segment starts past the exit threshold", 0)
@@ -149,7 +151,7 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
 
             t_stop = brentq(bracketed, t_old, t_new, xtol=_XTOL, rtol=_XTOL)
             w_stop = sol(t_stop)
-        j = np.searchsorted(t_eval, t_stop, side="right")
+        j = bisect_right(times, t_stop, i)
         if j > i:
             sol = solver.dense_output() if sol is None else sol
             ts.append(t_eval[i:j])

@@ -340,12 +340,13 @@ def _run(clsys, loop, T, X0, signal, options, noise=None):
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
         keep = T[(T >= a) & ((T <= b) if last else (T < b))]
-        disturbance = watch.recording(signal.on_segment(a, b))
+        disturbance = watch.recording(signal, a, b)
         rhs = (loop.make_rhs(disturbance) if noise is None else
                loop.make_rhs(disturbance, noise=noise.on_segment(a, b)))
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             seg = integrate_segment(rhs, (a, b), w, np.union1d(keep, [b]), leaving,
-                                    method=options.method, max_steps=budget, watch=watch,
+                                    method=options.method, max_steps=budget,
+                                    watch=watch if watch.active else None,
                                     **options.solver_settings)
         budget -= seg.steps
         if seg.status != 0:
@@ -387,14 +388,21 @@ class _Watch:
     """
 
     def __init__(self, signal, jump_warning):
-        self.active = bool(signal.size) and jump_warning < np.inf
+        self.enabled = bool(signal.size) and jump_warning < np.inf
+        self.active = False  # on the current segment
         self.jump_warning = jump_warning
         self.scale = 0.0
         self.memo = [None, None]
         self.previous = None  # (t, f) at the end of the last checked step
 
-    def recording(self, disturbance):
-        """`disturbance` (a segment's evaluator) recording its last ``(t, f(t))``."""
+    def recording(self, signal, t0, t1):
+        """`signal`'s evaluator on ``[t0, t1]``, recording its last ``(t, f(t))``.
+
+        A signal held on the segment (constant, or a staircase without a
+        step inside) cannot jump there: it is not watched.
+        """
+        disturbance = signal.on_segment(t0, t1)
+        self.active = self.enabled and signal._constant_on(t0, t1) is None
         if not self.active:
             return disturbance
         memo = self.memo
@@ -419,7 +427,7 @@ class _Watch:
         self.scale = max(self.scale, max(map(abs, f_old)), max(map(abs, f_new)))
         change = max(abs(a - b) for a, b in zip(f_new, f_old))
         if change > self.jump_warning * (1.0 + self.scale):
-            self.active = False
+            self.active = self.enabled = False  # once per run
             warnings.warn(
                 f"the disturbance changed by {change:.3g} between two solver steps "
                 f"(t={t_old:.9g} to {t_new:.9g}) with no declared breakpoint there; if it "

@@ -153,6 +153,18 @@ class Transform(abc.ABC):
         """Return a fast ``evaluate(eps, t)`` for one float ``t`` (default: :meth:`evaluate`)."""
         return self.evaluate
 
+    def compile_scalar(self):
+        """Return ``evaluate(e, t)`` on floats for one channel (default: from :meth:`compile`)."""
+        if self.v != 1:
+            raise ValueError(f"compile_scalar is for one channel; this transform has {self.v}")
+        evaluate, array = self.compile(), np.array
+
+        def scalar(e, t):
+            y, d_eps, d_t = evaluate(array((e,)), t)
+            return float(y[0]), float(d_eps[0]), float(d_t[0])
+
+        return scalar
+
     def margin(self, eps, t):
         """Distance of ``Phi(eps, t)`` to the nearer bound, per channel."""
         return self.corridor.margin(self.phi(eps, t), t)

@@ -212,13 +212,11 @@ class EpsTransform(Transform):
         jet, v = self.sigmoid.scalar_jet, self.v
         empty, array = np.empty, np.array
         if v == 1:
+            scalar = self.compile_scalar()
+
             def evaluate1(eps, t):
-                (lo,), (up,), (dlo,), (dup,) = bounds(t)
-                e = eps.item(0)
-                s, sc, ds = jet(e)
-                width = up - lo
-                return (array((up - width * sc if e >= 0 else lo + width * s,)),
-                        array((width * ds,)), array((dlo * sc + dup * s,)))
+                y, d_eps, d_t = scalar(eps.item(0), t)
+                return array((y,)), array((d_eps,)), array((d_t,))
 
             return evaluate1
 
@@ -233,6 +231,25 @@ class EpsTransform(Transform):
                 d_eps[i] = width * ds
                 d_t[i] = dlo[i] * sc + dup[i] * s
             return y, d_eps, d_t
+
+        return evaluate
+
+    def compile_scalar(self):
+        """Return ``evaluate(e, t)`` on floats, for one channel.
+
+        ``(Phi, dPhi/deps, dPhi/dt)`` of (2_2) as Python floats for a float
+        ``e`` and ``t``: :meth:`compile` without the arrays, the form the
+        simulator's one-channel right-hand side uses.
+        """
+        if self.v != 1:
+            raise ValueError(f"compile_scalar is for one channel; this transform has {self.v}")
+        bounds, jet = self.corridor.compile(), self.sigmoid.scalar_jet
+
+        def evaluate(e, t):
+            (lo,), (up,), (dlo,), (dup,) = bounds(t)
+            s, sc, ds = jet(e)
+            width = up - lo
+            return (up - width * sc if e >= 0 else lo + width * s), width * ds, dlo * sc + dup * s
 
         return evaluate
 
