@@ -134,7 +134,7 @@ def test_every_parameter_documented(module, name):
 
 def _data_comment(module, name):
     """The ``#:`` comment above a module constant (what autodoc shows), or None."""
-    for path in sorted(pathlib.Path(module.__file__).parent.glob("*.py")):
+    for path in sorted(pathlib.Path(module.__file__).parent.rglob("*.py")):
         match = re.search(rf"((?:^#:.*\n)+){name} = ", path.read_text(encoding="utf-8"), flags=re.M)
         if match:
             return " ".join(line[2:].strip() for line in match.group(1).splitlines())

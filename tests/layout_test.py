@@ -104,3 +104,40 @@ def test_the_checker_sees_a_climbing_import(tmp_path):
                      "    import control\n")
     rooms, packages = _imports(probe, package=tmp_path)
     assert rooms == {"engine"} and "control" in packages
+
+
+def _lmi_imports(path, lmi=PACKAGE / "lmi"):
+    """Modules of ``ctrlbounds.lmi`` (other than ``sdp``) that `path` imports."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    depth = len(path.relative_to(lmi).parts) - 1  # 1 inside lmi/sdp
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == depth + 1:  # from ..x (lmi level)
+            found.update([node.module.split(".")[0]] if node.module else
+                         [alias.name for alias in node.names])
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            parts = node.module.split(".")
+            if parts[:2] == ["ctrlbounds", "lmi"]:
+                found.add(parts[2] if len(parts) > 2 else "__init__")
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[:2] == ["ctrlbounds", "lmi"]:
+                    found.add(parts[2] if len(parts) > 2 else "__init__")
+    return found - {"sdp"}
+
+
+def test_the_sdp_engine_knows_no_theorem():
+    """``lmi/sdp`` (solving, checking, the Certificate) imports no theorem module of ``lmi``."""
+    modules = sorted((PACKAGE / "lmi" / "sdp").glob("*.py"))
+    assert {p.stem for p in modules} >= {"solve", "certificate"}
+    for path in modules:
+        assert not _lmi_imports(path), f"{path.relative_to(PACKAGE)} imports {_lmi_imports(path)}"
+
+
+def test_the_sdp_check_sees_a_theorem_import(tmp_path):
+    probe = tmp_path / "sdp" / "probe.py"
+    probe.parent.mkdir()
+    probe.write_text("from . import solve\nfrom ... import _validation\n\ndef f():\n"
+                     "    from ..theorem3 import theorem3\n    import ctrlbounds.lmi.region\n")
+    assert _lmi_imports(probe, lmi=tmp_path) == {"theorem3", "region"}

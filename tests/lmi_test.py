@@ -17,7 +17,7 @@ import pytest
 
 from ctrlbounds import lmi
 from ctrlbounds.models.plant import PlantModel
-from ctrlbounds.lmi import solve as lmi_solve
+from ctrlbounds.lmi.sdp import solve as lmi_solve
 
 # ---------------------------------------------------------------- LMI_Th02
 

@@ -31,11 +31,11 @@ What is certified, and the Example 6 finding: ``docs/certificates.md``.
 """
 
 from .box import certify_box, check_affinity, largest_certified_box
-from .certificate import STATUSES, Certificate, map_status
+from .sdp.certificate import STATUSES, Certificate, map_status
 from .extended import ExtendedSystem, extended_matrices
 from .invariance import InvarianceCertificate, certify_invariance
 from .region import CertifiedRegion, box_vertices, certified_region
-from .solve import SolverUnavailableError, check_solver, sdp_solvers
+from .sdp.solve import SolverUnavailableError, check_solver, sdp_solvers
 from .subcorridor import SubCorridor, ThetaBounds, sub_corridor, theta_bounds
 from .sweep import ThetaSweep, theta_sweep
 from .theorem2 import theorem2, theorem2_beta_min, theorem2_eps_bound

@@ -57,9 +57,9 @@ import scipy.linalg
 
 from ._cases import THEOREMS, case_blocks, law_transfer, theorem_of
 from ._inputs import analysis_matrices, convention_sign
-from .certificate import Certificate
+from .sdp.certificate import Certificate
 from .region import box_vertices
-from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, solve_sdp
+from .sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, solve_sdp
 from .subcorridor import theta_bounds
 from .theorem2 import theorem2
 from .box_sdp import solve_box

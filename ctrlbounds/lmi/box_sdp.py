@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .certificate import Certificate
+from .sdp.certificate import Certificate
 from .extended import _blocks
-from .solve import check_solution, solve_sdp
+from .sdp.solve import check_solution, solve_sdp
 from .theorem3 import _assemble, _precheck, theorem3_matrix
 
 __all__ = ["solve_box"]

@@ -33,10 +33,10 @@ import numpy as np
 
 from .._validation import as_positive, as_vector, frozen_array as _frozen
 from ._inputs import analysis_matrices, law_inputs, theta_floor
-from .certificate import STATUSES
+from .sdp.certificate import STATUSES
 from .extended import _blocks
 from .region import box_vertices
-from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, check_solution, solve_sdp
+from .sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, check_solution, solve_sdp
 from .theorem3 import _problem, theorem3_matrix
 
 

@@ -35,8 +35,8 @@ import numpy as np
 
 from .._validation import as_positive
 from ._inputs import analysis_matrices, law_inputs, theta_floor
-from .certificate import Certificate
-from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
+from .sdp.certificate import Certificate
+from .sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
 from .theorem3 import _solve
 
 __all__ = ["CertifiedRegion", "box_vertices", "certified_region"]

@@ -19,7 +19,7 @@ import numpy as np
 
 from .._validation import as_positive
 from ._inputs import analysis_matrices, law_inputs, theta_floor
-from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
+from .sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
 from .theorem3 import OBJECTIVES, _solve
 
 __all__ = ["ThetaSweep", "theta_sweep"]

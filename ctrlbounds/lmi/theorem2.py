@@ -28,8 +28,8 @@ import math
 import numpy as np
 
 from .._validation import as_finite_scalar, as_positive
-from .certificate import Certificate
-from .solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, check_solution, solve_sdp
+from .sdp.certificate import Certificate
+from .sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, check_solution, solve_sdp
 
 __all__ = ["theorem2", "theorem2_beta_min", "theorem2_eps_bound"]
 

@@ -46,9 +46,9 @@ import numpy as np
 
 from .._validation import as_positive
 from ._inputs import analysis_matrices, convention_sign, gains, law_inputs, plant_model, theta_points
-from .certificate import Certificate
+from .sdp.certificate import Certificate
 from .extended import _blocks
-from .solve import (
+from .sdp.solve import (
     DEFAULT_FALLBACK,
     DEFAULT_MARGIN,
     DEFAULT_SOLVER,
@@ -362,7 +362,7 @@ def theorem3(plant, K1, K2, T1, T2, theta, alpha, *, convention="(2_8)", theta_m
         ``"beta"`` (default): ``beta`` within 1 % of its smallest value
         (minimized, then re-centred so that the strict inequalities are
         not decided by the solver's tolerance, see
-        :func:`~ctrlbounds.lmi.solve.solve_lexicographic`);
+        :func:`~ctrlbounds.lmi.sdp.solve.solve_lexicographic`);
         ``"feasibility"``: any solution (the best conditioned);
         ``"trace"``: then also ``trace(P)`` within 1 % of its smallest value;
         ``"lambda_min"``: then the smallest eigenvalue of ``P`` within 1 %

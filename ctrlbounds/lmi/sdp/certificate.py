@@ -31,7 +31,7 @@ from typing import Optional
 
 import numpy as np
 
-from .._validation import frozen_array as _frozen
+from ..._validation import frozen_array as _frozen
 
 
 __all__ = ["Certificate", "STATUSES", "map_status"]
