@@ -344,7 +344,9 @@ def _run(clsys, loop, T, X0, signal, options, noise=None):
         rhs = (loop.make_rhs(disturbance) if noise is None else
                loop.make_rhs(disturbance, noise=noise.on_segment(a, b)))
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            seg = integrate_segment(rhs, (a, b), w, np.union1d(keep, [b]), leaving,
+            # the output times of the segment, then b (keep[-1] when it is an output time)
+            ends = keep if keep.size and keep[-1] == b else np.append(keep, b)
+            seg = integrate_segment(rhs, (a, b), w, ends, leaving,
                                     method=options.method, max_steps=budget,
                                     watch=watch if watch.active else None,
                                     **options.solver_settings)
@@ -359,9 +361,8 @@ def _run(clsys, loop, T, X0, signal, options, noise=None):
             times += [seg.t[inside], [exit_time]]
             states += [seg.y[:, inside], seg.w_end[:, None]]
             break
-        mask = np.isin(seg.t, keep)
-        times.append(seg.t[mask])
-        states.append(seg.y[:, mask])
+        times.append(seg.t[: keep.size])  # seg.t is `ends`: keep, then b
+        states.append(seg.y[:, : keep.size])
         w = seg.y[:, -1]
     t = np.concatenate(times)
     W = np.concatenate(states, axis=1)
