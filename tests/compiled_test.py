@@ -50,7 +50,7 @@ CORRIDORS = {
     "piecewise with kinks": lambda c: cb.Corridor(
         cb.piecewise([cb.sinusoid(2.0, 1.0, c - 0.2, cos=True), c + 1.8], [2 * np.pi]),
         cb.piecewise([cb.sinusoid(2.0, 1.0, c + 0.2, cos=True), c + 2.2], [2 * np.pi])),
-    "Example 6's (5_11)": lambda c: cb.corridor_5_11(2.0) if c == 0.0 else None,
+    "Example 6's (5_11)": lambda c: cb.Corridor(*(b + c for b in cb.corridor_5_11(2.0).bounds)),
 }
 KINKS = [2.0, 5.0, 3.0, 2 * np.pi]
 OFFSETS = [0.0, 1e3, 1e6]
@@ -62,10 +62,7 @@ def _times():
 
 
 def _corridor(name, offset):
-    corridor = CORRIDORS[name](offset)
-    if corridor is None:
-        pytest.skip("no offset version")
-    return corridor
+    return CORRIDORS[name](offset)
 
 
 def _close(compiled, arrays, scale):
@@ -87,7 +84,7 @@ def test_compiled_corridor_equals_evaluate(name, offset):
 
 
 @settings(max_examples=60, deadline=None)
-@given(t=st.floats(0.0, 20.0), name=st.sampled_from(list(CORRIDORS)[:-1]),
+@given(t=st.floats(0.0, 20.0), name=st.sampled_from(list(CORRIDORS)),
        offset=st.sampled_from(OFFSETS))
 def test_compiled_corridor_equals_evaluate_anywhere(t, name, offset):
     corridor = CORRIDORS[name](offset)
