@@ -135,6 +135,8 @@ class EpsLoop(_Layout):
             self.N, self.Wz, self.Wy = output_coordinates(plant.C)
             self._M = np.vstack([self.N, plant.C])
             self._W = np.hstack([self.Wz, self.Wy])
+            # [z'; C x'; 0] = M_out x': the right-hand side's output array in one product
+            self._M_out = np.vstack([self._M, np.zeros((controller.q, plant.n))])
         super().__init__(self.n - self.v if self.linear else self.n, self.v, self.q)
         self._inputs = self._input_assembler()
         self._law = self._direct_law()
@@ -339,8 +341,9 @@ class EpsLoop(_Layout):
         eps_rate = eps_rate_function(v)
         linear = self.linear
         if linear:
-            M, W, Wy = self._M, self._W, self._W[:, p:]
-            unit = p == 0 and np.array_equal(M, np.eye(v))  # y = x: x = y, C x' = x'
+            M_out, W, Wy = self._M_out, self._W, self._W[:, p:]
+            unit = p == 0 and np.array_equal(self._M, np.eye(v))  # y = x: x = y, C x' = x'
+            copy = unit and not q
         else:
             output_rate = self._output_rate()
 
@@ -357,14 +360,13 @@ class EpsLoop(_Layout):
             xi = w[e1:]
             u, xi_dot = control(t, x, y, eps, xi, f)
             dx = update(t, x, pack(u, f))
-            if linear:
-                rate, start = (dx if unit else M @ dx), p
+            if linear:  # out = [z'; C x'; 0], C x' then replaced by eps'
+                out = dx.copy() if copy else M_out @ dx
+                eps_dot = eps_rate(out, p, d_t, d_eps)                # (2_3)
             else:
-                rate, start = output_rate(t, x, dx), 0
-            eps_dot = eps_rate(rate, start, d_t, d_eps)               # (2_3)
-            out = empty(size)
-            if p:
-                out[:p] = rate[:p] if linear else dx
+                out = empty(size)
+                out[:p] = dx
+                eps_dot = eps_rate(output_rate(t, x, dx), 0, d_t, d_eps)
             if v == 1:  # a float
                 out[e0] = eps_dot
                 finite = eps_dot - eps_dot == 0.0
@@ -419,10 +421,10 @@ class EpsLoop(_Layout):
         e0, e1 = p, p + v
         ni = n + self.plant.u_positions.size + self.plant.f_positions.size
         u_rows = n + self.plant.u_positions
-        evaluate, S, M = self.evaluate, self.law_map, self._M
+        evaluate, S, M_out = self.evaluate, self.law_map, self._M_out
         update = self.plant.update
         has_f, no_f = self.plant.l > 0, np.zeros(0)
-        empty, concatenate = np.empty, np.concatenate
+        concatenate = np.concatenate
         check = self._diagnose
         eps_rate = eps_rate_function(v)
 
@@ -431,11 +433,8 @@ class EpsLoop(_Layout):
             y, d_eps, d_t = evaluate(eps, t)
             X = S @ concatenate((w, y, disturbance(t) if has_f else no_f))   # x, v, xi'
             dx = update(t, X[:n], X[n:ni])
-            Mdx = M @ dx                                               # z', C x'
-            rate = eps_rate(Mdx, p, d_t, d_eps)                        # (2_3)
-            out = empty(size)
-            if p:
-                out[:p] = Mdx[:p]
+            out = M_out @ dx                                           # z', C x', 0
+            rate = eps_rate(out, p, d_t, d_eps)                        # (2_3)
             # one channel: a float; NaN anywhere in x' reaches C x' (0 * NaN is NaN)
             if v == 1:
                 out[e0] = rate
@@ -513,9 +512,9 @@ RATE_BOUND = 1e100
 def eps_rate_function(v):
     """``rate(values, start, d_t, d_eps) -> eps'`` of (2_3), bounded by :data:`RATE_BOUND`.
 
-    ``eps' = (values[start:] - dPhi/dt) / (dPhi/deps)`` with ``values[start:]``
-    the ``C x'`` (or ``dh/dx x' + dh/dt``) of the loop.  ``dPhi/deps`` underflows to 0 only far beyond the exit threshold; there the
-    rate is capped at ``RATE_BOUND`` in magnitude (the sign of ``num``).  One
+    ``eps' = (values[start:start+v] - dPhi/dt) / (dPhi/deps)`` with those entries
+    the ``C x'`` (or ``dh/dx x' + dh/dt``) of the loop.  ``dPhi/deps``
+    underflows to 0 only far beyond the exit threshold; there the rate is capped at ``RATE_BOUND`` in magnitude (the sign of ``num``).  One
     channel, the common case, is computed on Python floats (a quarter of the
     cost of the four small-array operations of the general case).
     """
@@ -528,7 +527,7 @@ def eps_rate_function(v):
     maximum, absolute = np.maximum, np.abs
 
     def rates(values, start, d_t, d_eps):
-        num = values[start:] - d_t
+        num = values[start:start + v] - d_t
         return num / maximum(maximum(d_eps, absolute(num) / RATE_BOUND), _TINY)
     return rates
 
