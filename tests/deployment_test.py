@@ -340,3 +340,25 @@ def test_sweep_simulates_limited_and_sampled_loops_case_by_case():
         resp = cb.simulate(clsys, 2.0, x0=x0, f=0.5, on_exit="return", method="Radau")
         assert case.inside == resp.inside
         np.testing.assert_allclose(case.min_margin, resp.min_margin, rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("order", [["u[0]", "f[0]"], ["f[0]", "u[0]"]], ids=["u-first", "f-first"])
+def test_limited_linear_law_equals_the_same_law_as_functions(order):
+    """The law path (one product, then sat) and the functions path give the same limited loop."""
+    def update(t, x, v, p):
+        u, f = (v[0], v[1]) if order[0] == "u[0]" else (v[1], v[0])
+        return [x[1], -0.5 * x[1] + u + f]
+
+    plant = ct.nlsys(update, lambda t, x, v, p: [x[0]], states=2, inputs=order,
+                     outputs=["y[0]"], name="plant")
+    law = cb.output_feedback([[-0.5]], [[-3.0]])                  # u = K1 y + K2 eps, (5_2)
+    same = ct.nlsys(None, lambda t, x, u, p: [-0.5 * u[0] - 3.0 * u[1]],
+                    inputs=["y[0]", "eps[0]"], outputs=["u[0]"], name="same_functions")
+    assert cb.closed_loop(plant, PHI, law, u_limits=(-0.6, 0.6)).spec.law is not None
+    f = cb.FunctionSignal(lambda t: 0.8 * np.sin(2.0 * t))
+    runs = [cb.simulate(cb.closed_loop(plant, PHI, c, u_limits=(-0.6, 0.6)), 6.0, x0=[19.8, 0.0],
+                        f=f, on_exit="return", **TIGHT) for c in (law, same)]
+    assert runs[0].saturated.any() and runs[0].inside == runs[1].inside
+    np.testing.assert_allclose(runs[0].signal("y"), runs[1].signal("y"), atol=1e-7)
+    np.testing.assert_allclose(runs[0].signal("u"), runs[1].signal("u"), atol=1e-6)
+    assert np.all(np.abs(runs[0].signal("u")) <= 0.6 + 1e-12)

@@ -314,7 +314,8 @@ class EpsLoop(_Layout):
         controller's state is frozen: one hold interval of a sampled
         controller (:mod:`ctrlbounds.simulation.sampled_run`).
         """
-        plain = held is None and noise is None and self.limits is None
+        plain = held is None and noise is None and (self.limits is None
+                                                    or self.limits.anti_windup is None)
         if plain and self.linear and self._law is not None:
             return self._law_rhs(disturbance)
         p, v, q, size = self.p, self.v, self.q, self.size
@@ -416,11 +417,19 @@ class EpsLoop(_Layout):
         return S
 
     def _law_rhs(self, disturbance):
-        """:meth:`make_rhs` for a linear output and a linear law: one product, then the plant."""
+        """:meth:`make_rhs` for a linear output and a linear law: one product, then the plant.
+
+        With input limits (and no anti-windup) the plant gets ``sat(u)`` of
+        the law's ``u``, the rows of the product that feed the plant's inputs.
+        """
         p, q, size, n, v = self.p, self.q, self.size, self.n, self.v
         e0, e1 = p, p + v
         ni = n + self.plant.u_positions.size + self.plant.f_positions.size
         u_rows = n + self.plant.u_positions
+        clip = self.limits.clipper() if self.limits is not None else None
+        u_in = self.plant.u_positions  # u within the plant's input vector
+        if np.array_equal(u_in, np.arange(u_in.size)):
+            u_in = slice(0, u_in.size)
         evaluate, S, M_out = self.evaluate, self.law_map, self._M_out
         update = self.plant.update
         has_f, no_f = self.plant.l > 0, np.zeros(0)
@@ -432,7 +441,14 @@ class EpsLoop(_Layout):
             eps = w[e0:e1]
             y, d_eps, d_t = evaluate(eps, t)
             X = S @ concatenate((w, y, disturbance(t) if has_f else no_f))   # x, v, xi'
-            dx = update(t, X[:n], X[n:ni])
+            inputs = X[n:ni]
+            if clip is not None:
+                demand = inputs[u_in]
+                applied = clip(t, demand)
+                if applied is not demand:
+                    inputs = inputs.copy()
+                    inputs[u_in] = applied
+            dx = update(t, X[:n], inputs)
             out = M_out @ dx                                           # z', C x', 0
             rate = eps_rate(out, p, d_t, d_eps)                        # (2_3)
             # one channel: a float; NaN anywhere in x' reaches C x' (0 * NaN is NaN)
