@@ -17,6 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ctrlbounds as cb
+from _transforms import Delegating
 from ctrlbounds.corridors.bounds import FD_STEP
 
 
@@ -161,31 +162,12 @@ def test_controller_output_on_the_grid_equals_pointwise(name):
     np.testing.assert_allclose(u, want, rtol=1e-10, atol=1e-12)
 
 
-class _UserTransform(cb.Transform):
-    """A user transform with the four abstract methods only: the defaults of compile*."""
-
-    def __init__(self, inner):
-        self.inner, self.corridor = inner, inner.corridor
-
-    def phi(self, eps, t):
-        return self.inner.phi(eps, t)
-
-    def inverse(self, y, t):
-        return self.inner.inverse(y, t)
-
-    def deps(self, eps, t):
-        return self.inner.deps(eps, t)
-
-    def dt(self, eps, t):
-        return self.inner.dt(eps, t)
-
-
 @pytest.mark.parametrize("user", [False, True])
 @pytest.mark.parametrize("sigmoid", ["logistic", "rational", "exponential"])
 @pytest.mark.parametrize("offset", OFFSETS)
 def test_compile_scalar_equals_evaluate(sigmoid, offset, user):
     phi = cb.eps_transform(_corridor("reference samples", offset), sigmoid)
-    phi = _UserTransform(phi) if user else phi
+    phi = Delegating(phi) if user else phi
     scalar = phi.compile_scalar()
     for t in _times():
         for e in [0.0, -3.7, 2.2, 40.0, -700.0]:
@@ -198,7 +180,7 @@ def test_compile_scalar_equals_evaluate(sigmoid, offset, user):
 
 def test_compile_scalar_is_for_one_channel():
     phi = cb.eps_transform(_corridor("two channels, shared reference", 0.0))
-    for transform in (phi, _UserTransform(phi)):
+    for transform in (phi, Delegating(phi)):
         with pytest.raises(ValueError, match=r"^compile_scalar is for one channel; this transform has 2$"):
             transform.compile_scalar()
 
@@ -212,7 +194,7 @@ def test_a_user_transform_runs_on_the_engine_like_its_inner_one():
                      name="plant")
     T = np.linspace(0.0, 3.0, 61)
     ours = cb.simulate(cb.closed_loop(plant, phi, ctrl), T, x0=[1e3], rtol=1e-10, atol=1e-12)
-    theirs = cb.simulate(cb.closed_loop(plant, _UserTransform(phi), ctrl), T, x0=[1e3],
+    theirs = cb.simulate(cb.closed_loop(plant, Delegating(phi), ctrl), T, x0=[1e3],
                          rtol=1e-10, atol=1e-12)
     assert ours.inside and theirs.inside
     # both are y near 1e3 integrated to rtol 1e-10: they agree far below the corridor's width 1

@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 import ctrlbounds as cb
 from ctrlbounds.blocks.transform_block import saturation_limit
 from ctrlbounds.transforms import as_sigmoid
+from _transforms import Delegating
 from ctrlbounds.transforms.base import Transform
 
 SIGMOIDS = ["logistic", "rational", "exponential"]
@@ -49,31 +50,6 @@ def resolvable(lower, width):
 
 
 CORRIDORS = [(c, w) for c in OFFSETS + [-1e3] for w in WIDTHS if resolvable(c, w)]
-
-
-class Delegating(Transform):
-    """A user transform over an EpsTransform with only the four abstract methods.
-
-    It inherits every generic default: ``margin`` from the rounded output
-    (``corridor.margin(phi(eps))``), the bisecting ``eps_at_margin``, the
-    central-difference ``curvature``, ``output_and_margin`` and
-    ``time_data``/``evaluate_on``.
-    """
-
-    def __init__(self, inner):
-        self.inner, self.corridor = inner, inner.corridor
-
-    def phi(self, eps, t):
-        return self.inner.phi(eps, t)
-
-    def inverse(self, y, t):
-        return self.inner.inverse(y, t)
-
-    def deps(self, eps, t):
-        return self.inner.deps(eps, t)
-
-    def dt(self, eps, t):
-        return self.inner.dt(eps, t)
 
 
 class ExactMargin(Delegating):

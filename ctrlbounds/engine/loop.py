@@ -422,7 +422,7 @@ class EpsLoop(_Layout):
         With input limits (and no anti-windup) the plant gets ``sat(u)`` of
         the law's ``u``, the rows of the product that feed the plant's inputs.
         """
-        p, q, size, n, v = self.p, self.q, self.size, self.n, self.v
+        p, q, n, v = self.p, self.q, self.n, self.v
         e0, e1 = p, p + v
         ni = n + self.plant.u_positions.size + self.plant.f_positions.size
         u_rows = n + self.plant.u_positions
