@@ -260,7 +260,7 @@ class Bound(abc.ABC):
         ``part`` is None for a constant bound and ``offset`` None for no
         constant term (an offset is a ``(size,)`` array).  Compilation uses
         it to evaluate a reference shared by both bounds once
-        (:meth:`Corridor.compile`); the default is ``(self, None)``.
+        (:meth:`~ctrlbounds.Corridor.compile`); the default is ``(self, None)``.
         """
         return self, None
 
@@ -432,8 +432,8 @@ class FunctionBound(Bound):
         """Compiled jet: the user's callables called on the float ``t``.
 
         The same values as :meth:`jet`: the given derivative, or the central
-        difference of :func:`central_difference` (its one-sided form within
-        a step of a kink goes through :meth:`jet`).
+        difference of :func:`~ctrlbounds.corridors.bounds.central_difference`
+        (its one-sided form within a step of a kink goes through :meth:`jet`).
         """
         value = self._scalar_caller(self.func, self.name)
         if self.dfunc is not None:
