@@ -204,8 +204,10 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
     if plant_dyn.v != phi.v:
         raise ValueError(f"the plant has {plant_dyn.v} outputs y but the corridor has {phi.v} channels")
     if not isinstance(ctrl, SampledController) and isinstance(ctrl, ct.InputOutputSystem) \
-            and not ct.isctime(ctrl, strict=True):
-        ctrl = sampled(ctrl)  # a discrete-time controller: sampled at its own dt
+            and ct.isdtime(ctrl, strict=True):
+        # a discrete-time controller (dt > 0 or True): sampled at its own dt; a static
+        # ct.ss/ct.tf gain has dt=None (either timebase) and stays continuous-time
+        ctrl = sampled(ctrl)
     period, discrete = None, False
     if isinstance(ctrl, SampledController):
         period, discrete, ctrl = ctrl.h, ctrl.discrete, ctrl.controller

@@ -96,7 +96,7 @@ class SampledController:
     @property
     def discrete(self):
         """True when the controller itself is discrete-time (its update is a map)."""
-        return not ct.isctime(self.controller, strict=True) if isinstance(
+        return ct.isdtime(self.controller, strict=True) if isinstance(
             self.controller, ct.InputOutputSystem) else False
 
 
@@ -141,12 +141,13 @@ def sampled(ctrl, h=None):
         ctrl = ct.ss(ctrl)
     if not isinstance(ctrl, ct.InputOutputSystem):
         raise TypeError(f"ctrl must be a python-control IO system, got {type(ctrl).__name__}")
-    dt = None if ct.isctime(ctrl, strict=True) else (None if ctrl.dt is True else float(ctrl.dt))
+    # dt=None (a static ct.ss/ct.tf gain: either timebase) has no period of its own
+    dt = float(ctrl.dt) if ct.isdtime(ctrl, strict=True) and ctrl.dt is not True else None
     if h is None:
         if dt is None:
             raise ValueError(
                 f"the controller {ctrl.name!r} is "
-                f"{'continuous-time' if ct.isctime(ctrl, strict=True) else 'discrete with dt=True'}"
+                f"{'discrete with dt=True' if ctrl.dt is True else 'continuous-time'}"
                 ": give its sampling period, cb.sampled(ctrl, h)")
         return SampledController(ctrl, dt)
     h = _period(h)
