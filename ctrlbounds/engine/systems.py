@@ -23,6 +23,7 @@ Everything else is called directly (its ``updfcn``/``outfcn`` with its
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
@@ -123,6 +124,9 @@ def _caller(system, params, role):
     ``_update_params`` (python-control's own fast path, the one
     ``input_output_response`` uses), with ``args = ()``.
     """
+    if params is not None and not isinstance(params, Mapping):
+        raise TypeError(f"params must be a dict of parameter names to values (python-control's "
+                        f"params), got {type(params).__name__} {params!r}")
     merged = dict(system.params)
     merged.update(params or {})
     if type(system) is ct.NonlinearIOSystem:
@@ -295,33 +299,71 @@ def _probe_points(n, count, rng):
     return [rng.normal(size=n) * s for s in scales]
 
 
-def probe_outputs(out, n, ninputs, rng):
+def _probe_value(out, t, x, inputs):
+    """``out(t, x, inputs)``, or the BlockError where the user function raised (outside its domain).
+
+    A wrong size or dtype (a :class:`BlockError` without a cause) is not a
+    matter of the probe point and propagates.
+    """
+    try:
+        with np.errstate(all="ignore"):  # sqrt/log of a probe state: NaN, not a warning
+            return out(t, x, inputs)
+    except BlockError as exc:
+        if exc.__cause__ is None:
+            raise
+        return exc
+
+
+def probe_outputs(out, n, ninputs, rng, size):
     """Classify every output of ``out(t, x, inputs)`` by probing it at random points.
 
-    Returns ``(C, feedthrough)``: ``C`` is ``(noutputs, n)`` with row ``j``
+    Returns ``(C, feedthrough)``: ``C`` is ``(size, n)`` with row ``j``
     the exact ``c`` where output ``j`` equals ``c x`` at every probe (times
     0, 0.731, 12.5 and states of scales 0.1 to 100, to 1e-12 relative) and
     NaN where it is not linear in the state; ``feedthrough[j]`` is the first
-    input that output ``j`` depends on directly, or -1.
+    input that output ``j`` depends on directly, or -1.  An output function
+    defined on part of the state space only (``math.sqrt`` of a level) is
+    probed where it is defined: a probe state where it raises is replaced
+    by its absolute value, and outputs that raise or are not finite at a
+    probe are not linear (``C x`` is finite everywhere).
     """
+    def value(t, x, inputs):
+        got = _probe_value(out, t, x, inputs)
+        return np.full(size, np.nan) if isinstance(got, BlockError) else got
+
     t_probe = [0.0, 0.731, 12.5]
     zero_in = np.zeros(ninputs)
     x_probe = _probe_points(n, 3, rng)
-    base0 = out(0.0, np.zeros(n), zero_in)
-    feedthrough = np.full(base0.size, -1)
+    base0 = value(0.0, np.zeros(n), zero_in)
+    feedthrough = np.full(size, -1)
+    failure, probed = None, 0
     for t, x in zip(t_probe, x_probe):
-        base = out(t, x, zero_in)
+        base = _probe_value(out, t, x, zero_in)
+        if isinstance(base, BlockError):  # outside the function's domain: the positive orthant
+            x = np.abs(x)
+            base = _probe_value(out, t, x, zero_in)
+        if isinstance(base, BlockError):
+            failure = base
+            continue
+        probed += 1
         for j in range(ninputs):
             bumped = zero_in.copy()
             bumped[j] = 1.0 + abs(float(rng.normal()))
-            moved = np.abs(out(t, x, bumped) - base) > 1e-12 * (1.0 + np.abs(base))
+            moved = np.abs(value(t, x, bumped) - base) > 1e-12 * (1.0 + np.abs(base))
             feedthrough[moved & (feedthrough < 0)] = j
-    C = np.column_stack([out(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((base0.size, 0))
+    if not probed:  # feedthrough unknown: the function is defined nowhere it was probed
+        raise BlockError(
+            f"{failure}; closed_loop evaluates the output function at random states (and their "
+            "absolute values) to find whether y is linear in x and whether it depends directly "
+            "on u: make it defined for every state (e.g. clip the state to its domain)"
+        ) from failure.__cause__
+    C = np.column_stack([value(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((size, 0))
     linear = base0 == 0
     for t, x in zip(t_probe, _probe_points(n, 5, rng)[1:] + x_probe[:1]):
-        y = out(t, x, zero_in)
+        y = value(t, x, zero_in)
         scale = np.abs(C) @ np.abs(x) + np.abs(y)
-        linear &= np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)
+        with np.errstate(all="ignore"):
+            linear &= np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)
     C[~linear] = np.nan
     return C, feedthrough
 
@@ -389,7 +431,7 @@ def plant_dynamics(plant, *, params=None, output=None):
     upd = _guarded(raw_rhs, args, "plant", name, "update function", n)
     outf = _guarded(raw_out, args, "plant", name, "output function", system.noutputs)
     output_matrix, feedthrough = probe_outputs(outf, n, system.ninputs,
-                                               np.random.default_rng(_PROBE_SEED))
+                                               np.random.default_rng(_PROBE_SEED), system.noutputs)
     fed = feedthrough[y_pos]
     if np.any(fed >= 0):
         raise ValueError(
