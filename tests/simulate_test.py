@@ -438,7 +438,7 @@ def test_general_path_checks_the_initial_output():
         ("example6", (1.0, None, [1.0, 1.0]), {}, r"^x0 must have 3 entries"),
         ("example5", (1.0, None, [[2.0, 1.0], [2.0, 1.0]]), {}, r"^x0 must be a vector"),
         ("example5", (1.0, None, [2.0, np.nan]), {}, r"^x0 must be finite"),
-        ("example5", (1.0, [0.1, 0.2], ex.X05), {}, r"^f must have size 1, got a signal of size 2$"),
+        ("example5", (1.0, [0.1, 0.2], ex.X05), {}, r"^f must have size 1, got a signal of size 2: an array f is a constant"),
         ("example5", (1.0, np.inf, ex.X05), {}, r"^f must be finite"),
         ("example5", (1.0, cb.band_limited_white_noise(0.1, 0.1, 1.0, seed=0, size=2), ex.X05), {},
          r"^f must have size 1, got a signal of size 2$"),

@@ -1061,6 +1061,16 @@ def saturate(x, lower=-1.0, upper=1.0):
     return np.clip(x, lower, upper)
 
 
+def _constant_hint(raw, size):
+    """Why an array `f` of the wrong size was refused, and what to pass instead."""
+    got = f"a signal of size {raw.size}" if raw.ndim <= 1 else f"an array of shape {raw.shape}"
+    return (
+        f"f must have size {size}, got {got}: an array f is a constant (a number, or one "
+        "value per disturbance input f[j]); for f sampled at times (python-control's U), pass "
+        "cb.PiecewiseConstant(times, values) (held) or a callable f(t)"
+    )
+
+
 def as_signal(f, size, *, t0=0.0):
     """Normalize a disturbance specification to a :class:`Signal`.
 
@@ -1116,7 +1126,10 @@ def as_signal(f, size, *, t0=0.0):
     elif callable(f):
         signal = FunctionSignal(f, size, t0=t0)
     elif isinstance(f, (numbers.Number, np.ndarray, list, tuple)) and not isinstance(f, bool):
-        value = as_vector("f", _float_array("f", f))
+        raw = _float_array("f", f)
+        if raw.size not in (1, size) or (raw.ndim > 1 and raw.size != max(raw.shape)):
+            raise ValueError(_constant_hint(raw, size))
+        value = as_vector("f", raw)
         signal = ConstantSignal(np.broadcast_to(value, (size,)) if value.size == 1 else value)
     else:
         raise TypeError(
