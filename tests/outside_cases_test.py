@@ -210,6 +210,28 @@ def test_weak_gain_exits_at_the_closed_form_time_near_1e6(c, t_exit, sigmoid):
         cb.simulate(clsys, 2.0, x0=[1e6], params={"c": c}, **TIGHT)
 
 
+@pytest.mark.parametrize("method", [None, "RK45"])  # Radau agrees too (to 6e-11) but takes 3-9 s
+@pytest.mark.parametrize("sigmoid", ["logistic", "rational", "exponential"])
+def test_time_varying_output_map_near_1e3_exits_at_the_root(sigmoid, method):
+    """``x' = 1``, ``y = 1e3 + x + 0.3 sin 5t`` (nonlinear in t: the (x, eps) form) leaves
+    ``(1e3 - 1, 1e3 + 1)`` where ``t + 0.3 sin 5t = 1`` (brentq)."""
+    from scipy.optimize import brentq
+
+    plant = ct.nlsys(lambda t, x, u, p: [1.0 + u[0]],
+                     lambda t, x, u, p: [1e3 + x[0] + 0.3 * np.sin(5 * t)], states=1,
+                     inputs=["u[0]"], outputs=["y[0]"], name="p")
+    ctrl = ct.nlsys(None, lambda t, x, u, p: [0.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"],
+                    name="c")
+    clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(1e3 - 1, 1e3 + 1), sigmoid), ctrl)
+    assert not clsys.spec.plant_dynamics.linear_output
+    resp = cb.simulate(clsys, 2.0, x0=[0.0], on_exit="return", method=method, **TIGHT)
+    t_root = brentq(lambda t: t + 0.3 * np.sin(5 * t) - 1.0, 0.0, 2.0, xtol=1e-15)
+    np.testing.assert_allclose(resp.t_exit, t_root, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(resp.signal("y")[0], 1e3 + resp.time + 0.3 * np.sin(5 * resp.time),
+                               rtol=0, atol=1e-8)
+    assert np.max(resp.drift) < 1e-8
+
+
 # -- 6. what user functions return ---------------------------------------------------------------
 RETURNS = {
     "list": lambda t, x, u, p: [-x[0] + u[0], x[0] - x[1]],
@@ -364,6 +386,40 @@ def test_sampled_reference_with_kinks_and_a_statespace_pi():
     assert resp.inside and resp.min_margin > 0.05
     np.testing.assert_allclose(resp.signal("y"), Z[:2], rtol=0, atol=1e-8)
     np.testing.assert_allclose(np.asarray(resp.states), Z, rtol=1e-9, atol=1e-8)
+
+
+# -- 9b. controller outputs listed as u[1], u[0]: cross-coupled, it exits -------------------------
+@pytest.mark.parametrize("kind", ["nlsys", "ss"])
+def test_controller_outputs_in_another_order_are_wired_by_name(kind):
+    """``u[1] = -eps0``, ``u[0] = -3 eps1``: ``y0' = -3 eps1``, ``y1' = -2 eps0`` leaves (-1, 1)."""
+    phi = cb.eps_transform(cb.Corridor([-1.0, -1.0], [1.0, 1.0]))
+    if kind == "nlsys":
+        plant = ct.nlsys(lambda t, x, u, p: [u[0], 2 * u[1]], lambda t, x, u, p: x, states=2,
+                         inputs=["u[0]", "u[1]"], outputs=["y[0]", "y[1]"], name="p")
+    else:
+        plant = ct.ss(np.zeros((2, 2)), np.diag([1.0, 2.0]), np.eye(2), 0,
+                      inputs=["u[0]", "u[1]"], outputs=["y[0]", "y[1]"], name="p")
+    gain = static_gain([[-1.0, 0.0], [0.0, -3.0]], ["eps[0]", "eps[1]"], ["u[1]", "u[0]"])
+    clsys = cb.closed_loop(plant, phi, gain)
+    assert clsys.spec.path == ("functions" if kind == "nlsys" else "matrix")
+    resp = cb.simulate(clsys, np.linspace(0.0, 1.0, 11), x0=[0.5, 0.5], on_exit="return", **TIGHT)
+
+    def rhs(t, x):
+        eps = phi.inverse(np.clip(x, -1 + 1e-14, 1 - 1e-14), t)
+        return [-3 * eps[1], -2 * eps[0]]
+
+    def low0(t, x):
+        return x[0] + 1.0
+
+    low0.terminal = True
+    sol = solve_ivp(rhs, (0.0, 1.0), [0.5, 0.5], events=low0, **HAND)
+    assert resp.exit_channel == 0
+    np.testing.assert_allclose(resp.t_exit, sol.t_events[0][0], rtol=0, atol=1e-8)
+    inside = resp.time < resp.t_exit
+    np.testing.assert_allclose(resp.signal("y")[:, inside],
+                               hand_solve(rhs, resp.time[inside], [0.5, 0.5]), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(resp.signal("u")[:, 0], [-3 * phi.inverse([0.5, 0.5], 0.0)[1],
+                                                        -phi.inverse([0.5, 0.5], 0.0)[0]])
 
 
 # -- 10. a sweep over user-built tanks (the functions path), some cases exit ----------------------
