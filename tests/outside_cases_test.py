@@ -484,6 +484,15 @@ def test_a_discrete_time_controller_is_still_sampled_at_its_dt():
                                cb.simulate(sampled, T, x0=[0.5]).signal("y"), rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("gain", [ct.tf(-2.0, 1.0, inputs="eps[0]", outputs="u[0]", name="K"),
+                                  static_gain([[-2.0]], ["eps[0]"], ["u[0]"])], ids=["tf", "ss"])
+def test_certified_input_bound_of_a_static_gain(gain):
+    """Regression: a static gain (dt=None) was "known only by its functions (no LinearLaw)"."""
+    phi = cb.eps_transform(cb.Corridor(-1.0, 2.0))
+    bound = cb.certified_input_bound(gain, phi, 5.0, eps_bound=3.0)
+    assert bound.derivable and bound.value == (6.0,)  # |u| = 2 |eps| <= 2 x 3
+
+
 # -- 12. bad input: what the message says -----------------------------------------------------------
 def _plain_loop():
     plant = ct.nlsys(lambda t, x, u, p: [u[0] + u[1]], lambda t, x, u, p: [x[0]], states=1,

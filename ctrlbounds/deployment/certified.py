@@ -96,7 +96,7 @@ def _law_of(ctrl):
         return law, ""
     if isinstance(ctrl, ct.TransferFunction):
         ctrl = ct.ss(ctrl)
-    if isinstance(ctrl, ct.StateSpace) and ct.isctime(ctrl, strict=True):
+    if isinstance(ctrl, ct.StateSpace) and not ct.isdtime(ctrl, strict=True):  # dt=None: a gain
         from ..models.law import LinearLaw
 
         eps_in = labels_of("eps", ctrl.input_labels)
