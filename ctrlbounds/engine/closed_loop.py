@@ -105,6 +105,9 @@ class ClosedLoopSpec:
             return EpsLoop(plant, self.transform, ctrl, limits=self.limits)
         if self.fusable and not generic:
             return FusedLoop(self)
+        for block in (self.plant_dynamics, self.controller_dynamics):
+            if block.bind is not None:  # an interconnected block: its parameters are state
+                block.bind()
         return EpsLoop(self.plant_dynamics, self.transform, self.controller_dynamics,
                        limits=self.limits)
 

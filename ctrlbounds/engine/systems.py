@@ -116,13 +116,16 @@ def _as_iosystem(system, role, discrete=False):
 
 
 def _caller(system, params, role):
-    """``(rhs, out, args)``: `system`'s functions, called as ``rhs(t, x, inputs, *args)``.
+    """``(rhs, out, args, bind)``: `system`'s functions, called as ``rhs(t, x, inputs, *args)``.
 
     A plain ``ct.nlsys`` gives its own ``updfcn``/``outfcn`` with ``args =
-    (params,)``, the merged parameters (no copy and no wrapper per call); an
-    interconnected system its ``_rhs`` and ``_out`` after one
-    ``_update_params`` (python-control's own fast path, the one
-    ``input_output_response`` uses), with ``args = ()``.
+    (params,)``, the merged parameters (no copy and no wrapper per call), and
+    ``bind = None``; an interconnected system its ``_rhs`` and ``_out`` after
+    one ``_update_params`` (python-control's own fast path, the one
+    ``input_output_response`` uses), with ``args = ()``.  Those parameters
+    are state of the subsystems, which any other run (``input_output_response``,
+    ``cb.simulate(..., params=...)``) overwrites: ``bind()`` sets them again
+    and is called before every run (:meth:`ClosedLoopSpec.loop`).
     """
     if params is not None and not isinstance(params, Mapping):
         raise TypeError(f"params must be a dict of parameter names to values (python-control's "
@@ -130,9 +133,13 @@ def _caller(system, params, role):
     merged = dict(system.params)
     merged.update(params or {})
     if type(system) is ct.NonlinearIOSystem:
-        return system.updfcn, system.outfcn, (merged,)
-    system._update_params(merged)
-    return system._rhs, system._out, ()
+        return system.updfcn, system.outfcn, (merged,), None
+
+    def bind():
+        system._update_params(merged)
+
+    bind()
+    return system._rhs, system._out, (), bind
 
 
 def _guarded(func, args, role, name, what, size):
@@ -220,6 +227,9 @@ class PlantDynamics:
     u_positions, f_positions : ndarray
         Positions of ``u[i]`` and ``f[j]`` in the system's input vector
         (what :attr:`pack` does).
+    bind : callable or None
+        Sets the parameters of an interconnected system's subsystems again
+        (python-control keeps them as state); None for a plain ``ct.nlsys``.
     """
 
     system: Any
@@ -238,6 +248,7 @@ class PlantDynamics:
     feedthrough: np.ndarray = None
     u_positions: np.ndarray = None
     f_positions: np.ndarray = None
+    bind: Callable = None
 
     def rhs(self, t, x, u, f):
         """``x' = F(t, x, u, f)``, shape ``(n,)``: :attr:`update` on ``pack(u, f)``."""
@@ -427,7 +438,7 @@ def plant_dynamics(plant, *, params=None, output=None):
     if model is None and isinstance(system, ct.StateSpace):
         model = _statespace_model(system, u_pos, f_pos, y_pos)
     pack = _packer(u_pos, f_pos)
-    raw_rhs, raw_out, args = _caller(system, params, "plant")
+    raw_rhs, raw_out, args, bind = _caller(system, params, "plant")
     upd = _guarded(raw_rhs, args, "plant", name, "update function", n)
     outf = _guarded(raw_out, args, "plant", name, "output function", system.noutputs)
     output_matrix, feedthrough = probe_outputs(outf, n, system.ninputs,
@@ -456,7 +467,7 @@ def plant_dynamics(plant, *, params=None, output=None):
                          outputs=outputs, y_index=y_pos,
                          output_labels=tuple(system.output_labels),
                          output_matrix=output_matrix, feedthrough=feedthrough,
-                         u_positions=u_pos, f_positions=f_pos)
+                         u_positions=u_pos, f_positions=f_pos, bind=bind)
 
 
 def _output_matrix(declared, probed, name):
@@ -494,6 +505,8 @@ class ControllerDynamics:
         states driven by eps only (the matrix fast path).
     u_index : ndarray
         Positions of ``u[i]`` among the controller's outputs.
+    bind : callable or None
+        As :attr:`PlantDynamics.bind`.
     """
 
     system: Any
@@ -504,6 +517,7 @@ class ControllerDynamics:
     output: Callable
     u_index: np.ndarray
     output_on_grid: Callable = None
+    bind: Callable = None
 
     def outputs_on_grid(self, t, xi, inputs):
         """``u`` at the times `t` (M,), from ``xi`` (q, M) and the inputs (k, M): ``(m, M)``."""
@@ -614,7 +628,7 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
     if law is None:
         law = _linear_law_of(system, sources, plant, u_pos)
     q = system.nstates
-    raw_rhs, raw_out, args = _caller(system, params, "controller")
+    raw_rhs, raw_out, args, bind = _caller(system, params, "controller")
     upd = _guarded(raw_rhs, args, "controller", name, "update function", q)
     outf = _guarded(raw_out, args, "controller", name, "output function", system.noutputs)
     if np.array_equal(u_pos, np.arange(u_pos.size)) and u_pos.size == system.noutputs:
@@ -624,7 +638,7 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
             return outf(t, xi, inputs)[u_pos]
     return ControllerDynamics(system=system, q=q, law=law, sources=sources,
                               dynamics=upd, output=output, u_index=u_pos,
-                              output_on_grid=_on_grid(raw_out, args, outf, u_pos))
+                              output_on_grid=_on_grid(raw_out, args, outf, u_pos), bind=bind)
 
 
 def _pointwise(func, t, X, V, size):
