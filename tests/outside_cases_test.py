@@ -156,6 +156,65 @@ def test_interconnected_plant_and_controller():
         -3 * phi.inverse(X[1:2], T)[0] - 2 * X[2] - X[0]), rtol=0, atol=1e-7)
 
 
+def _lagged_integrator(tau, c):
+    act = ct.nlsys(lambda t, x, u, p: [(u[0] - x[0]) / p["tau"]], lambda t, x, u, p: [x[0]],
+                   states=1, params={"tau": tau}, inputs=["u[0]"], outputs=["a"], name="act")
+    body = ct.nlsys(lambda t, x, u, p: [u[0] - p["c"] * x[0]], lambda t, x, u, p: [x[0]],
+                    states=1, params={"c": c}, inputs=["a"], outputs=["y[0]"], name="body")
+    return ct.interconnect([act, body], inplist=["u[0]"], inputs=["u[0]"], outlist=["body.y[0]"],
+                           outputs=["y[0]"], name="plant")
+
+
+def test_params_of_an_interconnected_plant_do_not_leak_into_later_runs():
+    """Regression: python-control keeps an interconnected system's parameters as state of
+    its subsystems; ``cb.simulate(..., params=...)`` (or any ``ct.input_output_response``
+    with params) left them set, and every later run without params used them silently."""
+    ctrl = ct.nlsys(None, lambda t, x, u, p: [-u[0]], inputs=["eps[0]"], outputs=["u[0]"],
+                    name="c")
+    phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    clsys = cb.closed_loop(_lagged_integrator(0.2, 0.1), phi, ctrl)
+    T = np.linspace(0.0, 2.0, 21)
+    before = cb.simulate(clsys, T, x0=[0.0, 0.5], **TIGHT)
+    changed = cb.simulate(clsys, T, x0=[0.0, 0.5], params={"tau": 0.5, "c": 2.0}, **TIGHT)
+    ct.input_output_response(clsys.spec.plant, T, 0, [0.0, 0.5], params={"tau": 1.0, "c": 5.0})
+    after = cb.simulate(clsys, T, x0=[0.0, 0.5], **TIGHT)
+    np.testing.assert_array_equal(after.outputs, before.outputs)
+    fresh = cb.simulate(cb.closed_loop(_lagged_integrator(0.5, 2.0), phi, ctrl), T, x0=[0.0, 0.5],
+                        **TIGHT)
+    np.testing.assert_array_equal(changed.outputs, fresh.outputs)
+
+    def rhs(t, x):  # tau = 0.2, c = 0.1
+        u = -phi.inverse(x[1:], t)[0]
+        return [(u - x[0]) / 0.2, x[0] - 0.1 * x[1]]
+
+    np.testing.assert_allclose(np.asarray(before.states), hand_solve(rhs, T, [0.0, 0.5]),
+                               rtol=0, atol=1e-8)
+
+
+def test_params_reach_a_sampled_user_controller():
+    """Regression: the sampled runner called the controller read at construction, so
+    ``params={"k": 3.0}`` was ignored (the response of k = 1, off by 2.2 in u)."""
+    plant = ct.nlsys(lambda t, x, u, p: [u[0]], lambda t, x, u, p: [x[0]], states=1,
+                     inputs=["u[0]"], outputs=["y[0]"], name="p")
+
+    def ctrl(k):
+        return cb.sampled(ct.nlsys(None, lambda t, x, u, p: [-p["k"] * u[0]], params={"k": k},
+                                   inputs=["eps[0]"], outputs=["u[0]"], name="c"), 0.1)
+
+    phi = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+    T = np.linspace(0.0, 1.0, 11)
+    got = cb.simulate(cb.closed_loop(plant, phi, ctrl(1.0)), T, x0=[0.5], params={"k": 3.0},
+                      **TIGHT)
+    want = cb.simulate(cb.closed_loop(plant, phi, ctrl(3.0)), T, x0=[0.5], **TIGHT)
+    assert got.path == want.path == "sampled-stepper"
+    np.testing.assert_array_equal(got.outputs, want.outputs)
+    # zero-order hold: y(t_k + h) = y(t_k) - 3 h eps(t_k), exactly
+    y = [0.5]
+    for _ in range(10):
+        y.append(y[-1] - 0.3 * phi.inverse([y[-1]], 0.0)[0])
+    np.testing.assert_allclose(got.signal("y")[0], y, rtol=0, atol=1e-9)
+
+
 # -- 4. a ct.tf lead controller on a ct.ss plant, 19 < y < 20.5 (the matrix path) ------------------
 def test_transfer_function_lead_on_a_statespace_plant_far_from_zero():
     A = np.array([[0.0, 1.0], [-2.0, -0.5]])

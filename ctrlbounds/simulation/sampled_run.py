@@ -58,7 +58,7 @@ class _Sampler:
     """The controller's side of a sampled loop: ``u_k`` and ``xi[k+1]`` at one sample."""
 
     def __init__(self, spec, loop, noise):
-        ctrl = spec.controller_dynamics
+        ctrl = loop.controller  # read with the run's params (spec's has the defaults)
         self.phi, self.law, self.q = loop.phi, loop._law, ctrl.q
         self.inputs, self.output = loop._inputs, ctrl.output
         self.update = state_update(ctrl, spec.sample_period, spec.discrete)
