@@ -215,6 +215,29 @@ def test_params_reach_a_sampled_user_controller():
     np.testing.assert_allclose(got.signal("y")[0], y, rtol=0, atol=1e-9)
 
 
+def test_blocks_without_an_output_function_output_their_state():
+    """Regression: ``ct.nlsys(updfcn, None, ...)`` (python-control: the output is the state)
+    failed with "'NoneType' object is not callable" for the plant and the controller."""
+    plant = ct.nlsys(lambda t, x, u, p: [x[1], -x[0] - x[1] + u[0]], None, states=2,
+                     inputs=["u[0]"], outputs=["y[0]", "v"], name="p")
+    ctrl = ct.nlsys(lambda t, x, u, p: [-5.0 * (x[0] + u[0] + u[1])], None, states=1,
+                    inputs=["eps[0]", "v"], outputs=["u[0]"], name="c")
+    phi = cb.eps_transform(cb.Corridor(-1.0, 1.5))
+    clsys = cb.closed_loop(plant, phi, ctrl)
+    np.testing.assert_array_equal(clsys.spec.plant_dynamics.C, [[1.0, 0.0]])
+    T = np.linspace(0.0, 3.0, 31)
+    resp = cb.simulate(clsys, T, x0=[0.5, 0.0, 0.0], **TIGHT)
+
+    def rhs(t, z):
+        eps = phi.inverse(z[:1], t)[0]
+        return [z[1], -z[0] - z[1] + z[2], -5.0 * (z[2] + eps + z[1])]
+
+    Z = hand_solve(rhs, T, [0.5, 0.0, 0.0])
+    assert resp.inside
+    np.testing.assert_allclose(np.asarray(resp.states), Z, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(resp.signal("u")[0], Z[2], rtol=0, atol=1e-8)
+
+
 # -- 4. a ct.tf lead controller on a ct.ss plant, 19 < y < 20.5 (the matrix path) ------------------
 def test_transfer_function_lead_on_a_statespace_plant_far_from_zero():
     A = np.array([[0.0, 1.0], [-2.0, -0.5]])

@@ -115,6 +115,11 @@ def _as_iosystem(system, role, discrete=False):
     return system
 
 
+def _state_output(t, x, u, params):
+    """python-control's output of a ``ct.nlsys`` without ``outfcn``: the state."""
+    return np.array(x, dtype=float)
+
+
 def _caller(system, params, role):
     """``(rhs, out, args, bind)``: `system`'s functions, called as ``rhs(t, x, inputs, *args)``.
 
@@ -133,7 +138,7 @@ def _caller(system, params, role):
     merged = dict(system.params)
     merged.update(params or {})
     if type(system) is ct.NonlinearIOSystem:
-        return system.updfcn, system.outfcn, (merged,), None
+        return system.updfcn, system.outfcn or _state_output, (merged,), None
 
     def bind():
         system._update_params(merged)
