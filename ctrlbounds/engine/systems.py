@@ -23,6 +23,7 @@ Everything else is called directly (its ``updfcn``/``outfcn`` with its
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
@@ -114,21 +115,36 @@ def _as_iosystem(system, role, discrete=False):
     return system
 
 
+def _state_output(t, x, u, params):
+    """python-control's output of a ``ct.nlsys`` without ``outfcn``: the state."""
+    return np.array(x, dtype=float)
+
+
 def _caller(system, params, role):
-    """``(rhs, out, args)``: `system`'s functions, called as ``rhs(t, x, inputs, *args)``.
+    """``(rhs, out, args, bind)``: `system`'s functions, called as ``rhs(t, x, inputs, *args)``.
 
     A plain ``ct.nlsys`` gives its own ``updfcn``/``outfcn`` with ``args =
-    (params,)``, the merged parameters (no copy and no wrapper per call); an
-    interconnected system its ``_rhs`` and ``_out`` after one
-    ``_update_params`` (python-control's own fast path, the one
-    ``input_output_response`` uses), with ``args = ()``.
+    (params,)``, the merged parameters (no copy and no wrapper per call), and
+    ``bind = None``; an interconnected system its ``_rhs`` and ``_out`` after
+    one ``_update_params`` (python-control's own fast path, the one
+    ``input_output_response`` uses), with ``args = ()``.  Those parameters
+    are state of the subsystems, which any other run (``input_output_response``,
+    ``cb.simulate(..., params=...)``) overwrites: ``bind()`` sets them again
+    and is called before every run (:meth:`ClosedLoopSpec.loop`).
     """
+    if params is not None and not isinstance(params, Mapping):
+        raise TypeError(f"params must be a dict of parameter names to values (python-control's "
+                        f"params), got {type(params).__name__} {params!r}")
     merged = dict(system.params)
     merged.update(params or {})
     if type(system) is ct.NonlinearIOSystem:
-        return system.updfcn, system.outfcn, (merged,)
-    system._update_params(merged)
-    return system._rhs, system._out, ()
+        return system.updfcn, system.outfcn or _state_output, (merged,), None
+
+    def bind():
+        system._update_params(merged)
+
+    bind()
+    return system._rhs, system._out, (), bind
 
 
 def _guarded(func, args, role, name, what, size):
@@ -216,6 +232,9 @@ class PlantDynamics:
     u_positions, f_positions : ndarray
         Positions of ``u[i]`` and ``f[j]`` in the system's input vector
         (what :attr:`pack` does).
+    bind : callable or None
+        Sets the parameters of an interconnected system's subsystems again
+        (python-control keeps them as state); None for a plain ``ct.nlsys``.
     """
 
     system: Any
@@ -234,6 +253,7 @@ class PlantDynamics:
     feedthrough: np.ndarray = None
     u_positions: np.ndarray = None
     f_positions: np.ndarray = None
+    bind: Callable = None
 
     def rhs(self, t, x, u, f):
         """``x' = F(t, x, u, f)``, shape ``(n,)``: :attr:`update` on ``pack(u, f)``."""
@@ -295,33 +315,71 @@ def _probe_points(n, count, rng):
     return [rng.normal(size=n) * s for s in scales]
 
 
-def probe_outputs(out, n, ninputs, rng):
+def _probe_value(out, t, x, inputs):
+    """``out(t, x, inputs)``, or the BlockError where the user function raised (outside its domain).
+
+    A wrong size or dtype (a :class:`BlockError` without a cause) is not a
+    matter of the probe point and propagates.
+    """
+    try:
+        with np.errstate(all="ignore"):  # sqrt/log of a probe state: NaN, not a warning
+            return out(t, x, inputs)
+    except BlockError as exc:
+        if exc.__cause__ is None:
+            raise
+        return exc
+
+
+def probe_outputs(out, n, ninputs, rng, size):
     """Classify every output of ``out(t, x, inputs)`` by probing it at random points.
 
-    Returns ``(C, feedthrough)``: ``C`` is ``(noutputs, n)`` with row ``j``
+    Returns ``(C, feedthrough)``: ``C`` is ``(size, n)`` with row ``j``
     the exact ``c`` where output ``j`` equals ``c x`` at every probe (times
     0, 0.731, 12.5 and states of scales 0.1 to 100, to 1e-12 relative) and
     NaN where it is not linear in the state; ``feedthrough[j]`` is the first
-    input that output ``j`` depends on directly, or -1.
+    input that output ``j`` depends on directly, or -1.  An output function
+    defined on part of the state space only (``math.sqrt`` of a level) is
+    probed where it is defined: a probe state where it raises is replaced
+    by its absolute value, and outputs that raise or are not finite at a
+    probe are not linear (``C x`` is finite everywhere).
     """
+    def value(t, x, inputs):
+        got = _probe_value(out, t, x, inputs)
+        return np.full(size, np.nan) if isinstance(got, BlockError) else got
+
     t_probe = [0.0, 0.731, 12.5]
     zero_in = np.zeros(ninputs)
     x_probe = _probe_points(n, 3, rng)
-    base0 = out(0.0, np.zeros(n), zero_in)
-    feedthrough = np.full(base0.size, -1)
+    base0 = value(0.0, np.zeros(n), zero_in)
+    feedthrough = np.full(size, -1)
+    failure, probed = None, 0
     for t, x in zip(t_probe, x_probe):
-        base = out(t, x, zero_in)
+        base = _probe_value(out, t, x, zero_in)
+        if isinstance(base, BlockError):  # outside the function's domain: the positive orthant
+            x = np.abs(x)
+            base = _probe_value(out, t, x, zero_in)
+        if isinstance(base, BlockError):
+            failure = base
+            continue
+        probed += 1
         for j in range(ninputs):
             bumped = zero_in.copy()
             bumped[j] = 1.0 + abs(float(rng.normal()))
-            moved = np.abs(out(t, x, bumped) - base) > 1e-12 * (1.0 + np.abs(base))
+            moved = np.abs(value(t, x, bumped) - base) > 1e-12 * (1.0 + np.abs(base))
             feedthrough[moved & (feedthrough < 0)] = j
-    C = np.column_stack([out(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((base0.size, 0))
+    if not probed:  # feedthrough unknown: the function is defined nowhere it was probed
+        raise BlockError(
+            f"{failure}; closed_loop evaluates the output function at random states (and their "
+            "absolute values) to find whether y is linear in x and whether it depends directly "
+            "on u: make it defined for every state (e.g. clip the state to its domain)"
+        ) from failure.__cause__
+    C = np.column_stack([value(0.0, e, zero_in) for e in np.eye(n)]) if n else np.zeros((size, 0))
     linear = base0 == 0
     for t, x in zip(t_probe, _probe_points(n, 5, rng)[1:] + x_probe[:1]):
-        y = out(t, x, zero_in)
+        y = value(t, x, zero_in)
         scale = np.abs(C) @ np.abs(x) + np.abs(y)
-        linear &= np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)
+        with np.errstate(all="ignore"):
+            linear &= np.abs(y - C @ x) <= _LINEAR_RTOL * np.maximum(scale, 1e-300)
     C[~linear] = np.nan
     return C, feedthrough
 
@@ -385,11 +443,11 @@ def plant_dynamics(plant, *, params=None, output=None):
     if model is None and isinstance(system, ct.StateSpace):
         model = _statespace_model(system, u_pos, f_pos, y_pos)
     pack = _packer(u_pos, f_pos)
-    raw_rhs, raw_out, args = _caller(system, params, "plant")
+    raw_rhs, raw_out, args, bind = _caller(system, params, "plant")
     upd = _guarded(raw_rhs, args, "plant", name, "update function", n)
     outf = _guarded(raw_out, args, "plant", name, "output function", system.noutputs)
     output_matrix, feedthrough = probe_outputs(outf, n, system.ninputs,
-                                               np.random.default_rng(_PROBE_SEED))
+                                               np.random.default_rng(_PROBE_SEED), system.noutputs)
     fed = feedthrough[y_pos]
     if np.any(fed >= 0):
         raise ValueError(
@@ -414,7 +472,7 @@ def plant_dynamics(plant, *, params=None, output=None):
                          outputs=outputs, y_index=y_pos,
                          output_labels=tuple(system.output_labels),
                          output_matrix=output_matrix, feedthrough=feedthrough,
-                         u_positions=u_pos, f_positions=f_pos)
+                         u_positions=u_pos, f_positions=f_pos, bind=bind)
 
 
 def _output_matrix(declared, probed, name):
@@ -452,6 +510,8 @@ class ControllerDynamics:
         states driven by eps only (the matrix fast path).
     u_index : ndarray
         Positions of ``u[i]`` among the controller's outputs.
+    bind : callable or None
+        As :attr:`PlantDynamics.bind`.
     """
 
     system: Any
@@ -462,6 +522,7 @@ class ControllerDynamics:
     output: Callable
     u_index: np.ndarray
     output_on_grid: Callable = None
+    bind: Callable = None
 
     def outputs_on_grid(self, t, xi, inputs):
         """``u`` at the times `t` (M,), from ``xi`` (q, M) and the inputs (k, M): ``(m, M)``."""
@@ -572,7 +633,7 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
     if law is None:
         law = _linear_law_of(system, sources, plant, u_pos)
     q = system.nstates
-    raw_rhs, raw_out, args = _caller(system, params, "controller")
+    raw_rhs, raw_out, args, bind = _caller(system, params, "controller")
     upd = _guarded(raw_rhs, args, "controller", name, "update function", q)
     outf = _guarded(raw_out, args, "controller", name, "output function", system.noutputs)
     if np.array_equal(u_pos, np.arange(u_pos.size)) and u_pos.size == system.noutputs:
@@ -582,7 +643,7 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
             return outf(t, xi, inputs)[u_pos]
     return ControllerDynamics(system=system, q=q, law=law, sources=sources,
                               dynamics=upd, output=output, u_index=u_pos,
-                              output_on_grid=_on_grid(raw_out, args, outf, u_pos))
+                              output_on_grid=_on_grid(raw_out, args, outf, u_pos), bind=bind)
 
 
 def _pointwise(func, t, X, V, size):
