@@ -199,3 +199,46 @@ def test_a_user_transform_runs_on_the_engine_like_its_inner_one():
     assert ours.inside and theirs.inside
     # both are y near 1e3 integrated to rtol 1e-10: they agree far below the corridor's width 1
     np.testing.assert_allclose(theirs.signal("y") - 1e3, ours.signal("y") - 1e3, atol=1e-8)
+
+
+@pytest.mark.parametrize("sigmoid", ["logistic", "rational", "exponential"])
+@pytest.mark.parametrize("name", ["reference samples", "two channels, shared reference"])
+@pytest.mark.parametrize("offset", OFFSETS)
+def test_compiled_measurement_equals_the_transform_block(sigmoid, name, offset):
+    """Inside, within 1e-15 widths of a bound, on it, beyond it and NaN: the block's rule."""
+    phi = cb.eps_transform(_corridor(name, offset), sigmoid)
+    fast, default = phi.compile_measurement(1e-15), cb.Transform.compile_measurement(phi, 1e-15)
+    user = Delegating(phi).compile_measurement(1e-15)  # its own (bisected) eps_max
+    block = cb.transform_system(phi)
+    for t in [0.0, 1.0, 2.5, 3.0, 19.0]:
+        lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
+        width = up - lo
+        for y in [lo + 0.3 * width, lo + 1e-17 * width, lo, lo - width, up - 1e-16 * width, up,
+                  up + 5.0, np.full(phi.v, np.nan)]:
+            got, want = fast(y, t), default(y, t)
+            np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9 * np.abs(want).max(initial=1))
+            if not np.any(np.isnan(y)):
+                np.testing.assert_allclose(block.output(t, [], y), got, rtol=1e-12)
+            if np.all(np.abs(got) < 30.0):  # inside, away from the cap: the same inverse
+                np.testing.assert_allclose(user(y, t), got, rtol=1e-12, atol=1e-12)
+    limit = cb.blocks.transform_block.saturation_limit(phi)[0]
+    assert np.all(np.abs(fast(phi.corridor.lower(0.0) - 1.0, 0.0)) == limit)
+
+
+def test_measurement_noise_reads_the_saturated_inverse():
+    """A noisy loop integrates what a hand-written loop with the same measurement does."""
+    from scipy.integrate import solve_ivp
+
+    phi = cb.eps_transform(cb.Corridor(19.0, 20.5))
+    plant = ct.nlsys(lambda t, x, u, p: [-(x[0] - 19.75) + u[0]], lambda t, x, u, p: [x[0]],
+                     states=1, inputs=["u[0]"], outputs=["y[0]"], name="plant")
+    ctrl = ct.nlsys(None, lambda t, x, u, p: [-2.0 * u[0]], inputs=["eps[0]"], outputs=["u[0]"],
+                    name="ctrl")
+    noise = cb.ConstantSignal([0.05])
+    resp = cb.simulate(cb.closed_loop(plant, phi, ctrl), np.linspace(0, 2, 21), x0=[19.7],
+                       measurement_noise=noise, rtol=1e-11, atol=1e-12)
+    measured = lambda y: float(phi.inverse([y + 0.05], 0.0)[0])  # noqa: E731 - inside here
+    sol = solve_ivp(lambda t, x: [-(x[0] - 19.75) - 2.0 * measured(x[0])], (0, 2), [19.7],
+                    t_eval=resp.time, rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(resp.signal("y")[0], sol.y[0], atol=1e-8)

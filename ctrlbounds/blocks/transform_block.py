@@ -5,7 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from ..transforms.base import Transform, as_margin
+from ..transforms.base import Transform, as_margin, saturated_inverse as _saturated_inverse
 
 __all__ = ["transform_system", "saturation_limit"]
 
@@ -41,25 +41,6 @@ def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
     """
     eps_low, eps_up = phi.eps_at_margin(margin, t)
     return np.maximum(np.abs(eps_low), np.abs(eps_up))
-
-
-def _saturated_inverse(phi, y, t, limit):
-    """``Phi^-1(y, t)`` clipped to ``+-limit``; ``+-limit`` outside.
-
-    On or past a bound the side is decided from ``p = (y - lower)/width``
-    and ``q = (upper - y)/width``, never from an inverse (infinite or
-    overflowing there).  NaN stays NaN.
-    """
-    y = np.asarray(y, dtype=float)  # (v,): python-control's input vector
-    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
-    width = up - lo
-    with np.errstate(all="ignore"):
-        p, q = (y - lo) / width, (up - y) / width
-        inside = (p > 0) & (q > 0)
-        eps = np.where(p <= 0, -limit, limit)
-        if np.any(inside):
-            eps = np.where(inside, np.clip(phi.inverse(y, t), -limit, limit), eps)
-    return np.where(np.isnan(y), np.nan, eps)
 
 
 def transform_system(phi, *, name="transform", margin=SATURATION_MARGIN):

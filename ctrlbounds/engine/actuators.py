@@ -40,10 +40,10 @@ from typing import Optional
 
 import numpy as np
 
-from ..blocks.transform_block import _saturated_inverse, saturation_limit
+from ..blocks.transform_block import SATURATION_MARGIN
 from ..corridors.bounds import Bound, Constant, as_bound
 
-__all__ = ["InputLimits", "input_limits", "ANTI_WINDUP"]
+__all__ = ["InputLimits", "input_limits", "ANTI_WINDUP", "measurement"]
 
 #: The anti-windup schemes.
 ANTI_WINDUP = (None, "conditional", "back-calculation")
@@ -243,12 +243,14 @@ def wind_guard(limits, q):
     return back_calculation
 
 
-def measured_eps(phi, y, t):
-    """``eps = Phi^-1(y, t)`` of a measured `y`, saturated outside the corridor.
+def measurement(phi):
+    """``measure(y, t) -> eps``: ``Phi^-1`` of a measured `y`, saturated outside the corridor.
 
     The value the controller then reads is ``+-saturation_limit(phi, t)``
     (``34.5388`` for the logistic sigmoid), the transform block's
     (:func:`~ctrlbounds.transform_system`): as if the output were
-    ``1e-15`` widths inside the bound the measurement crossed.
+    ``1e-15`` widths inside the bound the measurement crossed
+    (:meth:`~ctrlbounds.Transform.compile_measurement`, compiled once per
+    run).
     """
-    return _saturated_inverse(phi, y, t, saturation_limit(phi, t))
+    return phi.compile_measurement(SATURATION_MARGIN)

@@ -47,7 +47,7 @@ import functools
 import numpy as np
 import scipy.linalg
 
-from .actuators import measured_eps, state_gain_function, wind_guard
+from .actuators import measurement, state_gain_function, wind_guard
 from .systems import BlockError
 
 __all__ = ["EpsLoop", "FusedLoop", "output_coordinates"]
@@ -273,7 +273,7 @@ class EpsLoop(_Layout):
         """``control(t, x, y, eps, xi, f) -> (demand, sat(demand), xi')``.
 
         With `noise` (``n(t) -> (v,)``) the controller reads ``y + n`` and
-        the saturated ``Phi^-1(y + n, t)`` (:func:`.actuators.measured_eps`);
+        the saturated ``Phi^-1(y + n, t)`` (:func:`.actuators.measurement`);
         with limits the plant gets ``sat(demand)`` and the anti-windup
         corrects ``xi'``.
         """
@@ -285,11 +285,12 @@ class EpsLoop(_Layout):
         output, dynamics = self.controller.output, self.controller.dynamics
         gain = state_gain_function(law, output, q) if guard is not None else None
         no_state = np.zeros(0)
+        measure = measurement(phi) if noise is not None else None
 
         def control(t, x, y, eps, xi, f):
             if noise is not None:
                 y = y + noise(t)
-                eps = measured_eps(phi, y, t)
+                eps = measure(y, t)
             c_in = None
             if law is not None:
                 u = law.control(x, y, eps, xi)

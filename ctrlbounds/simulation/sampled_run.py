@@ -36,7 +36,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..blocks.transform_block import _saturated_inverse, saturation_limit
-from ..engine.actuators import measured_eps, state_gain_function, wind_guard
+from ..engine.actuators import measurement, state_gain_function, wind_guard
 from ..engine.sampled import state_update
 from ..integrators.stepping import integrate_segment
 
@@ -69,13 +69,14 @@ class _Sampler:
         self.gain = (state_gain_function(self.law, ctrl.output, ctrl.q)
                      if self.guard is not None else None)
         self.noise = noise
+        self.measure = measurement(loop.phi) if noise is not None else None
         self.update_reads_eps = ctrl.law is not None  # a law's state update needs eps only
 
     def step(self, t, x, y, eps, xi, f, n=None):
         """``(demand, applied, xi_next)`` at the sample `t` (`n`: the noise there, if known)."""
         if self.noise is not None:
             y = y + (self.noise(np.array([t]))[:, 0] if n is None else n)
-            eps = measured_eps(self.phi, y, t)
+            eps = self.measure(y, t)
         law = self.law
         c_in = None if law is not None and (self.q == 0 or self.update_reads_eps) else \
             self.inputs(eps, y, t, x, f)

@@ -206,7 +206,7 @@ def simulate(clsys, T, f=None, x0=None, *, measurement_noise=None, params=None, 
         and ``eps = Phi^-1(y + n, t)``, which saturates at
         ``+-saturation_limit(phi, t)`` (34.5388 for the logistic sigmoid)
         where ``y + n`` is outside the corridor
-        (:func:`ctrlbounds.engine.actuators.measured_eps`); the true ``y``
+        (:func:`ctrlbounds.engine.actuators.measurement`); the true ``y``
         decides inside/outside.  Its breakpoints are restarts.
     params : dict, optional
         Parameters for the blocks' functions, as in

@@ -153,6 +153,25 @@ class Transform(abc.ABC):
         """Return a fast ``evaluate(eps, t)`` for one float ``t`` (default: :meth:`evaluate`)."""
         return self.evaluate
 
+    def compile_measurement(self, margin):
+        """Return ``measure(y, t)``: ``Phi^-1`` saturated near the bounds.
+
+        ``eps = Phi^-1(y, t)`` of a measured ``(v,)`` output `y` at one
+        float ``t``, clipped to ``+-eps_max``, the ``|eps|`` at `margin`
+        widths from a bound (:meth:`eps_at_margin`); on or beyond a bound
+        ``-eps_max`` or ``+eps_max`` on the side crossed; NaN stays NaN.
+        What the transform block and a noisy measurement give the
+        controller.  The default evaluates :meth:`eps_at_margin` and
+        :meth:`inverse` at every call.
+        """
+        margin = as_margin(margin)
+
+        def measure(y, t):
+            eps_low, eps_up = self.eps_at_margin(margin, t)
+            return saturated_inverse(self, y, t, np.maximum(np.abs(eps_low), np.abs(eps_up)))
+
+        return measure
+
     def compile_scalar(self):
         """Return ``evaluate(e, t)`` on floats for one channel (default: from :meth:`compile`)."""
         if self.v != 1:
@@ -300,3 +319,22 @@ class Transform(abc.ABC):
                 f"{name} must have shape {want} for {self.v} channel(s) and t of shape "
                 f"{np.shape(t)}, got shape {value.shape}"
             ) from None
+
+
+def saturated_inverse(phi, y, t, limit):
+    """``Phi^-1(y, t)`` clipped to ``+-limit``; ``+-limit`` outside.
+
+    On or past a bound the side is decided from ``p = (y - lower)/width``
+    and ``q = (upper - y)/width``, never from an inverse (infinite or
+    overflowing there).  NaN stays NaN.
+    """
+    y = np.asarray(y, dtype=float)  # (v,): python-control's input vector
+    lo, up = phi.corridor.lower(t), phi.corridor.upper(t)
+    width = up - lo
+    with np.errstate(all="ignore"):
+        p, q = (y - lo) / width, (up - y) / width
+        inside = (p > 0) & (q > 0)
+        eps = np.where(p <= 0, -limit, limit)
+        if np.any(inside):
+            eps = np.where(inside, np.clip(phi.inverse(y, t), -limit, limit), eps)
+    return np.where(np.isnan(y), np.nan, eps)

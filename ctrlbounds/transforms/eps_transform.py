@@ -234,6 +234,38 @@ class EpsTransform(Transform):
 
         return evaluate
 
+    def compile_measurement(self, margin):
+        """Return ``measure(y, t)``: ``Phi^-1`` saturated near the bounds.
+
+        The values of :meth:`Transform.compile_measurement`, computed per
+        channel on floats: ``eps_max`` depends on the sigmoid only
+        (:meth:`eps_at_margin`) and is found once; the bounds are the
+        compiled ones.
+        """
+        eps_low, eps_up = self.eps_at_margin(margin, 0.0)
+        limit = float(max(abs(eps_low[0]), abs(eps_up[0])))
+        bounds, inverse, v = self.corridor.compile(), self.sigmoid.inverse, self.v
+        empty, nan = np.empty, np.nan
+
+        def measure(y, t):
+            lo, up, _, _ = bounds(t)
+            eps = empty(v)
+            for i, value in enumerate(np.asarray(y, dtype=float).tolist()):
+                width = up[i] - lo[i]
+                p, q = (value - lo[i]) / width, (up[i] - value) / width
+                if value != value:
+                    eps[i] = nan
+                elif p <= 0.0:
+                    eps[i] = -limit
+                elif q <= 0.0:
+                    eps[i] = limit
+                else:
+                    e = float(inverse(p, q))
+                    eps[i] = -limit if e < -limit else limit if e > limit else e
+            return eps
+
+        return measure
+
     def compile_scalar(self):
         """Return ``evaluate(e, t)`` on floats, for one channel.
 
