@@ -684,3 +684,19 @@ def public_docstrings():
 def test_public_docstring_summary_lines(name, obj):
     summary = inspect.getdoc(obj).splitlines()[0]
     assert len(summary) < 64, f"{name}: {summary!r} has {len(summary)} characters"
+
+
+def test_a_corridor_that_closes_after_the_run_says_how_to_check_a_shorter_one():
+    """Built with the default check times (0 to 50 s), a corridor closing at t=4 is refused
+    with the remedy; with check_times of a 2 s run it is accepted; a failure at t=0 has no
+    such remedy and gets none."""
+    upper = lambda t: 1e6 + 1 - 0.25 * t  # noqa: E731 - the user's bound
+    with pytest.raises(ValueError, match=r"^corridor is empty: lower >= upper in channel 0 at "
+                                         r"t=4\.0 .*pass check_times=T of that run$"):
+        cb.Corridor(1e6, upper)
+    corridor = cb.Corridor(1e6, upper, check_times=np.linspace(0, 2, 21))
+    assert corridor.contains([1e6 + 0.25], 2.0)
+    with pytest.raises(ValueError, match=r"upper=1\.0\)$"):
+        cb.Corridor(1.0, 1.0)
+    with pytest.raises(ValueError, match=r"t=4\.0 \(lower=1000000\.0, upper=1000000\.0\)$"):
+        cb.Corridor(1e6, upper, check_times=np.linspace(0, 10, 11))

@@ -139,7 +139,22 @@ class Corridor:
                 "give both bounds the same number of channels"
             )
         self.v = max(sizes)
-        self.check(times)
+        try:
+            self.check(times)
+        except ValueError as exc:
+            if check_times is None and self._holds_at(times[:1]):  # it fails later on: the
+                raise ValueError(                                 # default may exceed the run
+                    f"{exc}; a corridor is checked when built on t in [0, 50] s by default: if "
+                    "it only has to hold on a shorter run, pass check_times=T of that run"
+                ) from None
+            raise
+
+    def _holds_at(self, times):
+        try:
+            self.check(times)
+        except ValueError:
+            return False
+        return True
 
     # -- evaluation ---------------------------------------------------------
     def _shape(self, values, t):
@@ -305,7 +320,7 @@ class Corridor:
         >>> corridor = cb.Corridor(0.0, lambda t: 1.0 - t / 10)
         Traceback (most recent call last):
         ...
-        ValueError: corridor is empty: lower >= upper in channel 0 at t=10.0 (lower=0.0, upper=0.0)
+        ValueError: corridor is empty: lower >= upper in channel 0 at t=10.0 (lower=0.0, upper=0.0); a corridor is checked when built on t in [0, 50] s by default: if it only has to hold on a shorter run, pass check_times=T of that run
         >>> corridor = cb.Corridor(0.0, lambda t: 1.0 - t / 10, check_times=[0.0, 5.0])
         >>> corridor.check([1.0, 2.0])
         """

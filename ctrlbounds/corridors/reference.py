@@ -117,7 +117,7 @@ def reference_corridor(reference, below, above=None, *, dreference=None, kinks=N
     for name, (given, margin) in margins.items():
         declared = f"the derivative of {name}" if isinstance(given, Bound) else None
         check_bound(margin, times, name=name, derivative_name=declared, fix=_FIX_BOUND)
-    return Corridor(ref - lower, ref + upper, check_times=times)
+    return Corridor(ref - lower, ref + upper, check_times=check_times)  # the same times
 
 
 def _reference_bound(reference, dreference, kinks):
