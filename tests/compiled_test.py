@@ -142,7 +142,13 @@ def _plant():
                     states=1, inputs=["u[0]"], outputs=["y[0]"], name="plant")
 
 
+def _writes_into_its_input(t, x, u, p):
+    u *= 2.0  # bad manners, but python-control gives every call a fresh vector
+    return [-np.tanh(u[0])]
+
+
 CONTROLLERS = {
+    "writes into its input": _writes_into_its_input,
     "vectorizes": lambda t, x, u, p: [-2.0 * np.tanh(u[0]) + 0.1 * np.cos(t)],
     "raises on arrays": lambda t, x, u, p: [-2.0 * u[0] if t >= 0 else 0.0],
     "wrong shape on arrays": lambda t, x, u, p: [-2.0 * float(np.sum(u)) / np.size(u)],
@@ -160,6 +166,8 @@ def test_controller_output_on_the_grid_equals_pointwise(name):
     want = [float(np.ravel(func(t, np.zeros(0), np.array([e]), {}))[0])
             for t, e in zip(resp.time, eps)]
     np.testing.assert_allclose(u, want, rtol=1e-10, atol=1e-12)
+    y = resp.signal("y")[0]  # eps is still Phi^-1(y): the response was not written into
+    np.testing.assert_allclose(clsys.spec.transform.phi(eps[None], resp.time)[0], y, rtol=1e-12)
 
 
 @pytest.mark.parametrize("user", [False, True])
@@ -242,3 +250,38 @@ def test_measurement_noise_reads_the_saturated_inverse():
     sol = solve_ivp(lambda t, x: [-(x[0] - 19.75) - 2.0 * measured(x[0])], (0, 2), [19.7],
                     t_eval=resp.time, rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(resp.signal("y")[0], sol.y[0], atol=1e-8)
+
+
+@pytest.mark.parametrize("output", [None, "nonlinear"])
+def test_user_functions_that_write_into_their_arguments_do_not_change_the_run(output):
+    """python-control gives each call fresh vectors; the engine's views must not leak."""
+    def plant_update(t, x, u, p, rude):
+        dx = [-0.5 * (x[0] - 1e3) + u[0]]
+        if rude:
+            x *= 0.0
+            u *= 0.0
+        return dx
+
+    def ctrl_update(t, xi, u, p, rude):
+        dxi = [u[0]]
+        if rude:
+            xi += 5.0
+            u *= 3.0
+        return dxi
+
+    def build(rude):
+        plant = ct.nlsys(lambda t, x, u, p: plant_update(t, x, u, p, rude),
+                         lambda t, x, u, p: [x[0]], states=1, inputs=["u[0]"], outputs=["y[0]"],
+                         name="plant")
+        ctrl = ct.nlsys(lambda t, xi, u, p: ctrl_update(t, xi, u, p, rude),
+                        lambda t, xi, u, p: [-0.2 * xi[0] - 1.5 * u[0]], states=1,
+                        inputs=["eps[0]"], outputs=["u[0]"], name="pi")
+        phi = cb.eps_transform(cb.reference_corridor(lambda t: 1e3 + 0.2 * np.sin(t), 0.5,
+                                                     dreference=lambda t: 0.2 * np.cos(t)))
+        return cb.closed_loop(plant, phi, ctrl, output=output)
+
+    T = np.linspace(0.0, 4.0, 81)
+    polite, rude = (cb.simulate(build(r), T, x0=[1e3 + 0.1, 0.0]) for r in (False, True))
+    assert polite.inside and rude.inside
+    np.testing.assert_allclose(rude.states, polite.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rude.signal("u"), polite.signal("u"), rtol=0, atol=1e-12)

@@ -193,7 +193,7 @@ class EpsLoop(_Layout):
         sources = self.controller.sources
         v = self.v
         if [kind for kind, _ in sources] == ["eps"] * v and [i for _, i in sources] == list(range(v)):
-            return lambda eps, y, t, x, f: eps
+            return lambda eps, y, t, x, f: eps.copy()  # eps is a view of the solver's state
         read = sorted({j for kind, j in sources if kind == "plant"})
         rows = self.plant.output_matrix[read] if read else np.zeros((0, self.n))
         if not np.any(np.isnan(rows)):
@@ -337,7 +337,7 @@ class EpsLoop(_Layout):
         else:
             control = self._control_function()
         has_f = self.plant.l > 0
-        no_f = np.zeros(0)
+        no_f = no_state = np.zeros(0)
         empty, concatenate = np.empty, np.concatenate
         check = self._diagnose
         eps_rate = eps_rate_function(v)
@@ -353,13 +353,13 @@ class EpsLoop(_Layout):
             eps = w[e0:e1]
             y, d_eps, d_t = evaluate(eps, t)
             if not linear:
-                x = w[:p]
+                x = w[:p].copy()  # the user's functions get their own arrays, as in python-control
             elif p:
                 x = W @ concatenate((w[:p], y))
             else:
                 x = y if unit else Wy @ y
             f = disturbance(t) if has_f else no_f
-            xi = w[e1:]
+            xi = w[e1:].copy() if q else no_state
             u, xi_dot = control(t, x, y, eps, xi, f)
             dx = update(t, x, pack(u, f))
             if linear:  # out = [z'; C x'; 0], C x' then replaced by eps'
@@ -368,7 +368,7 @@ class EpsLoop(_Layout):
             else:
                 out = empty(size)
                 out[:p] = dx
-                eps_dot = eps_rate(output_rate(t, x, dx), 0, d_t, d_eps)
+                eps_dot = eps_rate(output_rate(t, w[:p], dx), 0, d_t, d_eps)  # x as integrated
             if v == 1:  # a float
                 out[e0] = eps_dot
                 finite = eps_dot - eps_dot == 0.0

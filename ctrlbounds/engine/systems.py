@@ -649,8 +649,8 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
 def _pointwise(func, t, X, V, size):
     """``func(t_j, X[:, j], V[:, j])`` column by column: ``(size, M)``."""
     out = np.empty((size, t.size))
-    for j in range(t.size):
-        out[:, j] = func(float(t[j]), X[:, j], V[:, j])
+    for j in range(t.size):  # columns copied: the function may write into its arguments
+        out[:, j] = func(float(t[j]), X[:, j].copy(), V[:, j].copy())
     return out
 
 
@@ -676,13 +676,13 @@ def _on_grid(raw, args, checked, u_pos):
         nonlocal size
         M = t.size
         if size is None:
-            size = checked(float(t[0]), X[:, 0], V[:, 0]).size if M else len(u_pos)
+            size = checked(float(t[0]), X[:, 0].copy(), V[:, 0].copy()).size if M else len(u_pos)
         if M >= 2 * len(_GRID_CHECKS):
             value = _vectorized(raw, args, t, X, V, size)
             if value is not None and all(
                     np.all(np.abs(value[:, j] - ref) <= 1e-10 * (1.0 + np.abs(ref)))
                     for j in {int(round(c * (M - 1))) for c in _GRID_CHECKS}
-                    for ref in [checked(float(t[j]), X[:, j], V[:, j])]):
+                    for ref in [checked(float(t[j]), X[:, j].copy(), V[:, j].copy())]):
                 return value[u_pos]
         return _pointwise(checked, t, X, V, size)[u_pos]
 
@@ -691,9 +691,9 @@ def _on_grid(raw, args, checked, u_pos):
 
 def _vectorized(raw, args, t, X, V, size):
     """``raw(t, X, V, *args)`` as a finite ``(size, M)`` float array, or None if it is not one."""
-    try:
+    try:  # on copies: a function that writes into its arguments cannot touch the trajectory
         with np.errstate(all="ignore"):
-            value = np.asarray(raw(t, X, V, *args), dtype=float)
+            value = np.asarray(raw(t.copy(), X.copy(), V.copy(), *args), dtype=float)
     except Exception:  # noqa: BLE001 - not vectorized: called pointwise instead
         return None
     if value.shape == t.shape and size == 1:
