@@ -5,7 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from ..transforms.base import Transform, as_margin, saturated_inverse as _saturated_inverse
+from ..transforms.base import Transform, as_margin
 
 __all__ = ["transform_system", "saturation_limit"]
 
@@ -100,8 +100,10 @@ def transform_system(phi, *, name="transform", margin=SATURATION_MARGIN):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
     v = phi.v
 
+    measure = phi.compile_measurement(margin)
+
     def outfcn(t, x, y, params):
-        return _saturated_inverse(phi, y, t, saturation_limit(phi, t, margin))
+        return measure(y, t)
 
     sys = ct.nlsys(
         None, outfcn, name=name,

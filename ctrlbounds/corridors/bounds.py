@@ -455,14 +455,17 @@ class FunctionBound(Bound):
     def _scalar_caller(self, func, label):
         """``call(t) -> tuple`` of `size` floats for one float ``t`` (checked like :meth:`value`)."""
         size, call_once, real = self.size, self._call_once, (float, np.float64)
+        ndarray, shape = np.ndarray, (size,)
 
         def call(t):
             try:
                 out = func(t)
             except Exception:  # noqa: BLE001 - _call_once raises the ValueError naming it
-                out = None
+                return tuple(call_once(func, t, label).tolist())
             if out.__class__ in real:
                 return (float(out),) * size
+            if out.__class__ is ndarray and out.shape == shape and out.dtype.kind == "f":
+                return tuple(out.tolist())  # no second call for the common vector
             return tuple(call_once(func, t, label).tolist())
 
         return call

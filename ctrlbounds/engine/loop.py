@@ -340,7 +340,7 @@ class EpsLoop(_Layout):
         no_f = no_state = np.zeros(0)
         empty, concatenate = np.empty, np.concatenate
         check = self._diagnose
-        eps_rate = eps_rate_function(v)
+        eps_rate, store = eps_rate_function(v), rate_store(p, v)
         linear = self.linear
         if linear:
             M_out, W, Wy = self._M_out, self._W, self._W[:, p:]
@@ -369,12 +369,7 @@ class EpsLoop(_Layout):
                 out = empty(size)
                 out[:p] = dx
                 eps_dot = eps_rate(output_rate(t, w[:p], dx), 0, d_t, d_eps)  # x as integrated
-            if v == 1:  # a float
-                out[e0] = eps_dot
-                finite = eps_dot - eps_dot == 0.0
-            else:
-                out[e0:e1] = eps_dot
-                finite = _finite_sum(eps_dot)
+            finite = store(out, eps_dot)
             if q:
                 out[e1:] = xi_dot
                 finite = finite and _finite_sum(xi_dot)
@@ -436,7 +431,7 @@ class EpsLoop(_Layout):
         has_f, no_f = self.plant.l > 0, np.zeros(0)
         concatenate = np.concatenate
         check = self._diagnose
-        eps_rate = eps_rate_function(v)
+        eps_rate, store = eps_rate_function(v), rate_store(p, v)
 
         def rhs(t, w):
             eps = w[e0:e1]
@@ -451,14 +446,8 @@ class EpsLoop(_Layout):
                     inputs[u_in] = applied
             dx = update(t, X[:n], inputs)
             out = M_out @ dx                                           # z', C x', 0
-            rate = eps_rate(out, p, d_t, d_eps)                        # (2_3)
-            # one channel: a float; NaN anywhere in x' reaches C x' (0 * NaN is NaN)
-            if v == 1:
-                out[e0] = rate
-                finite = rate - rate == 0.0
-            else:
-                out[e0:e1] = rate
-                finite = _finite_sum(rate)
+            # NaN anywhere in x' reaches C x' (0 * NaN is NaN), so eps' shows it
+            finite = store(out, eps_rate(out, p, d_t, d_eps))          # (2_3)
             if q:
                 out[e1:] = X[ni:]
             if not finite:
@@ -547,6 +536,24 @@ def eps_rate_function(v):
         num = values[start:start + v] - d_t
         return num / maximum(maximum(d_eps, absolute(num) / RATE_BOUND), _TINY)
     return rates
+
+
+def rate_store(start, v):
+    """``store(out, eps_dot) -> finite``: ``out[start:start+v] = eps'``, and whether it is finite.
+
+    ``eps'`` is a float for one channel (:func:`eps_rate_function`), an array otherwise.
+    """
+    if v == 1:
+        def store1(out, rate):
+            out[start] = rate
+            return rate - rate == 0.0
+        return store1
+    stop = start + v
+
+    def store(out, rates):
+        out[start:stop] = rates
+        return _finite_sum(rates)
+    return store
 
 
 def _difference_step(t, x, dx):

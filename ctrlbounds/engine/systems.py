@@ -643,7 +643,8 @@ def controller_dynamics(ctrl, plant, *, params=None, discrete=False):
             return outf(t, xi, inputs)[u_pos]
     return ControllerDynamics(system=system, q=q, law=law, sources=sources,
                               dynamics=upd, output=output, u_index=u_pos,
-                              output_on_grid=_on_grid(raw_out, args, outf, u_pos), bind=bind)
+                              output_on_grid=_on_grid(raw_out, args, outf, u_pos,
+                                                      system.noutputs), bind=bind)
 
 
 def _pointwise(func, t, X, V, size):
@@ -658,7 +659,7 @@ def _pointwise(func, t, X, V, size):
 _GRID_CHECKS = (0.0, 0.31, 0.5, 0.77, 1.0)
 
 
-def _on_grid(raw, args, checked, u_pos):
+def _on_grid(raw, args, checked, u_pos, size):
     """``many(t, X, V) -> (m, M)``: an output function on a whole grid of times.
 
     The user's function is called once on the arrays (``t`` of shape
@@ -670,13 +671,8 @@ def _on_grid(raw, args, checked, u_pos):
     time.  Only the response's signals are computed this way, never the
     right-hand side.
     """
-    size = None
-
     def many(t, X, V):
-        nonlocal size
         M = t.size
-        if size is None:
-            size = checked(float(t[0]), X[:, 0].copy(), V[:, 0].copy()).size if M else len(u_pos)
         if M >= 2 * len(_GRID_CHECKS):
             value = _vectorized(raw, args, t, X, V, size)
             if value is not None and all(

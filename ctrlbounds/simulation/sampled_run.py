@@ -35,7 +35,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from ..blocks.transform_block import _saturated_inverse, saturation_limit
+from ..blocks.transform_block import saturation_limit
+from ..transforms.base import saturated_inverse
 from ..engine.actuators import measurement, state_gain_function, wind_guard
 from ..engine.sampled import state_update
 from ..integrators.stepping import integrate_segment
@@ -410,7 +411,7 @@ def run_sampled(spec, loop, T, X0, signal, noise, options):
         t, x, xi, u, demand, t_exit = _run_exact(prop, sampler, T, X0[: loop.n], X0[loop.n:],
                                                  samples, ends, loop.q)
         y = model.L @ x
-        eps = _saturated_inverse(phi, y, t, limit[:, None])
+        eps = saturated_inverse(phi, y, t, limit[:, None])
         margin, path = phi.corridor.margin(y, t), prop.path
     else:
         prop = _Stepper(loop, signal, phi.corridor, options, limit)

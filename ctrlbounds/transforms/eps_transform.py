@@ -245,7 +245,7 @@ class EpsTransform(Transform):
         eps_low, eps_up = self.eps_at_margin(margin, 0.0)
         limit = float(max(abs(eps_low[0]), abs(eps_up[0])))
         bounds, inverse, v = self.corridor.compile(), self.sigmoid.inverse, self.v
-        empty, nan = np.empty, np.nan
+        empty, nan, errstate = np.empty, np.nan, np.errstate
 
         def measure(y, t):
             lo, up, _, _ = bounds(t)
@@ -259,8 +259,9 @@ class EpsTransform(Transform):
                     eps[i] = -limit
                 elif q <= 0.0:
                     eps[i] = limit
-                else:
-                    e = float(inverse(p, q))
+                else:  # the last floats inside may overflow the inverse: clipped below
+                    with errstate(over="ignore", divide="ignore"):
+                        e = float(inverse(p, q))
                     eps[i] = -limit if e < -limit else limit if e > limit else e
             return eps
 
