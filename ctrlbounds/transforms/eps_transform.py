@@ -259,9 +259,8 @@ class EpsTransform(Transform):
                     eps[i] = -limit
                 elif q <= 0.0:
                     eps[i] = limit
-                else:  # the last floats inside may overflow the inverse: clipped below
-                    with errstate(over="ignore", divide="ignore"):
-                        e = float(inverse(p, q))
+                else:
+                    e = _inverse_near_bounds(inverse, p, q, errstate)
                     eps[i] = -limit if e < -limit else limit if e > limit else e
             return eps
 
@@ -288,6 +287,14 @@ class EpsTransform(Transform):
 
     def __repr__(self):
         return f"eps_transform({self.corridor!r}, sigmoid={self.sigmoid.name!r})"
+
+
+def _inverse_near_bounds(inverse, p, q, errstate):
+    """``float(inverse(p, q))``; within 1e-300 of a bound it may overflow (clipped by the caller)."""
+    if p > 1e-300 and q > 1e-300:
+        return float(inverse(p, q))
+    with errstate(over="ignore", divide="ignore"):
+        return float(inverse(p, q))
 
 
 def eps_transform(corridor, sigmoid="logistic"):
