@@ -16,7 +16,6 @@ from scipy.linalg import expm
 import ctrlbounds as cb
 from ctrlbounds.blocks.transform_block import saturation_limit
 from ctrlbounds.engine.sampled import zoh
-from ctrlbounds.simulation.sampled_run import expm_batch
 
 BAND = cb.Corridor(19.0, 20.5)
 PHI = cb.eps_transform(BAND)
@@ -128,9 +127,6 @@ def test_zoh_equals_sample_system_and_the_matrix_exponential(q, v, h):
     quad, _ = scipy.integrate.quad_vec(lambda s: expm(Ac * s) @ Bc, 0.0, h, epsabs=1e-14)
     np.testing.assert_allclose(Ad, expm(Ac * h), rtol=1e-13)
     np.testing.assert_allclose(Bd, quad, rtol=1e-10, atol=1e-13)
-    Z = rng.normal(size=(5, q + 1, q + 1)) * np.array([0.01, 0.3, 1.0, 4.0, 30.0])[:, None, None]
-    for got, z in zip(expm_batch(Z), Z):
-        np.testing.assert_allclose(got, expm(z), rtol=1e-11, atol=1e-13 * np.abs(expm(z)).max())
 
 
 def test_discrete_controller_by_python_control_equals_the_sampled_continuous_one():
@@ -153,14 +149,15 @@ def test_discrete_controller_by_python_control_equals_the_sampled_continuous_one
         np.testing.assert_allclose(np.ptp(u[k == j]), 0.0, atol=0)
 
 
-def test_exact_and_stepper_paths_agree():
-    # the same linear plant as matrices (closed form) and as user functions (the stepper)
+def test_matrix_and_function_plants_agree_when_sampled():
+    # the same linear plant as matrices and as user functions, both held between samples
     f = cb.FunctionSignal(lambda t: 0.8 * np.sin(3 * t)) + cb.band_limited_white_noise(
         0.01, 0.13, 3.0, seed=4)
     ctrl = cb.sampled(eps_gain(3.0), 0.04)
-    exact = cb.simulate(cb.closed_loop(linear_integrator(), PHI, ctrl), 3.0, x0=[20.1], f=f)
+    exact = cb.simulate(cb.closed_loop(linear_integrator(), PHI, ctrl), 3.0, x0=[20.1], f=f,
+                        **TIGHT)
     stepper = cb.simulate(cb.closed_loop(integrator(), PHI, ctrl), 3.0, x0=[20.1], f=f, **TIGHT)
-    assert (exact.path, stepper.path) == ("sampled-exact", "sampled-stepper")
+    assert (exact.path, stepper.path) == ("sampled", "sampled")
     np.testing.assert_allclose(exact.signal("y"), stepper.signal("y"), rtol=0, atol=1e-8)
 
 

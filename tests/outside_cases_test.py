@@ -206,7 +206,7 @@ def test_params_reach_a_sampled_user_controller():
     got = cb.simulate(cb.closed_loop(plant, phi, ctrl(1.0)), T, x0=[0.5], params={"k": 3.0},
                       **TIGHT)
     want = cb.simulate(cb.closed_loop(plant, phi, ctrl(3.0)), T, x0=[0.5], **TIGHT)
-    assert got.path == want.path == "sampled-stepper"
+    assert got.path == want.path == "sampled"
     np.testing.assert_array_equal(got.outputs, want.outputs)
     # zero-order hold: y(t_k + h) = y(t_k) - 3 h eps(t_k), exactly
     y = [0.5]

@@ -31,7 +31,8 @@ def test_examples_stay_strictly_inside(name, noisy):
     resp = ex.response(name, noisy)
     assert resp.inside and resp.t_exit is None and resp.exit_channel is None
     np.testing.assert_array_equal(resp.time, ex.T_GRID)  # the whole 20 s, not truncated
-    assert np.all(resp.margin > 0) and resp.min_margin == np.min(resp.margin)
+    # along the whole trajectory: at most the output times' minimum, and positive
+    assert np.all(resp.margin > 0) and 0 < resp.min_margin <= np.min(resp.margin)
     corridor = ex.loop(name).phi.corridor
     y, t = resp.signal("y"), resp.time
     assert y.shape == (corridor.v, t.size)
@@ -434,7 +435,7 @@ def test_general_path_checks_the_initial_output():
     "name, args, kwargs, match",
     [
         ("example7", (1.0, None, [2.0, 1.0, 1.0, 0.0]), {},
-         r"^x0 must have 3 entries \(the plant's state\) or 6 \(plant and controller states\), got 4$"),
+         r"^x0 must have 3 entries \(the plant's state\) or 6 \(plant and controller states\), got 4; or pass the controller's state as xi0$"),
         ("example6", (1.0, None, [1.0, 1.0]), {}, r"^x0 must have 3 entries"),
         ("example5", (1.0, None, [[2.0, 1.0], [2.0, 1.0]]), {}, r"^x0 must be a vector"),
         ("example5", (1.0, None, [2.0, np.nan]), {}, r"^x0 must be finite"),

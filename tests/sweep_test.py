@@ -70,9 +70,9 @@ def assert_matches_loop(result, responses):
         assert case.inside == resp.inside, (i, case, resp.t_exit)
         assert abs(case.min_margin - resp.min_margin) < 1e-6
         if resp.inside:  # at an exit |u| and |eps| blow up: their maxima mean nothing
-            np.testing.assert_allclose(case.max_abs_u, np.max(np.abs(resp.signal("u"))),
+            np.testing.assert_allclose(case.max_abs_u, resp.max_abs_u,
                                        rtol=1e-4)
-            np.testing.assert_allclose(case.max_abs_eps, np.max(np.abs(resp.signal("eps"))),
+            np.testing.assert_allclose(case.max_abs_eps, resp.max_abs_eps,
                                        rtol=1e-3)
         else:
             assert abs(case.t_exit - resp.t_exit) < 1e-5

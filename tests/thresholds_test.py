@@ -210,10 +210,14 @@ def test_drift_exits_at_half_width_time_with_every_method(lower, sigmoid, method
     rtol, atol = METHOD_TOLERANCES[method]
     with pytest.raises(cb.CorridorExit) as info:
         cb.simulate(clsys, np.linspace(0.0, 1.0, 11), x0=[y0], f=1.0, method=method, rtol=rtol, atol=atol)
-    assert abs(info.value.t - 0.5) < 1e-8
-    assert abs(info.value.t - exit_time(lo, up, y0, 1.0)) < 1e-8
+    # where a stiff method gives up next to the bound (the rational sigmoid), the exit is
+    # where it stopped, within sqrt(exit_margin) = 1e-7 widths of the bound: at the drift's
+    # unit rate that is 1e-7 s (scipy 1.17's BDF stops at 1.1e-8 widths)
+    tol = 1e-7 if sigmoid == "rational" and method in ("Radau", "BDF") else 1e-8
+    assert abs(info.value.t - 0.5) < tol
+    assert abs(info.value.t - exit_time(lo, up, y0, 1.0)) < tol
     assert info.value.channel == 0 and info.value.upper == up
-    assert up - info.value.value <= 1e-8  # y on the upper bound, to the solver's accuracy
+    assert up - info.value.value <= tol  # y on the upper bound, to the solver's accuracy
     response = info.value.response
     assert not response.inside and response.t_exit == info.value.t
     assert np.all(np.isfinite(response.signal("eps")))

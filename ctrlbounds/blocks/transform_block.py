@@ -16,9 +16,8 @@ SATURATION_MARGIN = 1e-15
 def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
     """``|eps|`` at `margin` widths from either bound, per channel.
 
-    ``max(|eps_low|, |eps_up|)`` of :meth:`Transform.eps_at_margin`: relative
-    to the width, so finite and the same at every offset of the corridor
-    (the simulator's exit threshold).
+    :meth:`Transform.exit_threshold` at the block's margin (the simulator's
+    exit test reads the same method at ``exit_margin``).
 
     Parameters
     ----------
@@ -39,8 +38,7 @@ def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
     >>> round(float(saturation_limit(phi)[0]), 6)  # ln((1 - 1e-15) / 1e-15)
     34.538776
     """
-    eps_low, eps_up = phi.eps_at_margin(margin, t)
-    return np.maximum(np.abs(eps_low), np.abs(eps_up))
+    return phi.exit_threshold(margin, t)
 
 
 def transform_system(phi, *, name="transform", margin=SATURATION_MARGIN):

@@ -8,7 +8,7 @@
 Input limits, sampled-data controllers and measurement noise themselves
 live with the engine (:mod:`ctrlbounds.engine.actuators`,
 :mod:`ctrlbounds.engine.sampled`) and the simulator
-(:mod:`ctrlbounds.simulation.sampled_run`).
+(:mod:`ctrlbounds.simulation.run`).
 """
 
 from .certified import InputBound, certified_input_bound, law_l1_gain

@@ -269,13 +269,19 @@ class EpsLoop(_Layout):
                                                      xi[:, j], f[:, j])
         return x, y, demand, applied, eps, xi
 
-    def actuated_control(self, noise=None):
-        """``control(t, x, y, eps, xi, f) -> (demand, sat(demand), xi')``.
+    def actuated_control(self, noise=None, rate=None):
+        """``control(t, x, y, eps, xi, f) -> (demand, sat(demand), xi')``: the law as actuated.
 
-        With `noise` (``n(t) -> (v,)``) the controller reads ``y + n`` and
-        the saturated ``Phi^-1(y + n, t)`` (:func:`.actuators.measurement`);
-        with limits the plant gets ``sat(demand)`` and the anti-windup
-        corrects ``xi'``.
+        The one description of what the controller does, for the
+        continuous-time loop and for a sampled one
+        (:class:`~ctrlbounds.engine.sampled.Sampler`):
+
+        - with `noise` (``n(t) -> (v,)``) the controller reads ``y + n``
+          and the saturated ``Phi^-1(y + n, t)`` (:func:`.actuators.measurement`);
+        - with limits the plant gets ``sat(demand)`` and the anti-windup
+          corrects the controller's state rate;
+        - `rate` ``(t, xi, eps, c_in) -> xi'`` replaces the controller's own
+          dynamics (a sampled controller's ``(xi[k+1] - xi[k]) / h``).
         """
         law, phi, q = self._law, self.phi, self.q
         limits = self.limits
@@ -286,21 +292,24 @@ class EpsLoop(_Layout):
         gain = state_gain_function(law, output, q) if guard is not None else None
         no_state = np.zeros(0)
         measure = measurement(phi) if noise is not None else None
+        needs_inputs = law is None  # a law reads x, y, eps; the user's function its inputs
 
         def control(t, x, y, eps, xi, f):
             if noise is not None:
                 y = y + noise(t)
                 eps = measure(y, t)
-            c_in = None
-            if law is not None:
-                u = law.control(x, y, eps, xi)
+            c_in = inputs(eps, y, t, x, f) if needs_inputs else None
+            u = law.control(x, y, eps, xi) if law is not None else output(t, xi, c_in)
+            if rate is not None:
+                xi_dot = rate(t, xi, eps, c_in)
+            elif law is not None:
                 xi_dot = law.state_derivative(xi, eps)
             else:
-                c_in = inputs(eps, y, t, x, f)
-                u = output(t, xi, c_in)
                 xi_dot = dynamics(t, xi, c_in) if q else no_state
             applied = u if clip is None else clip(t, u)
             if guard is not None and applied is not u and np.any(applied != u):
+                if c_in is None:
+                    c_in = inputs(eps, y, t, x, f)
                 xi_dot = guard(u, applied, xi_dot, gain(t, xi, c_in, u))
             return u, applied, xi_dot
 
@@ -313,7 +322,7 @@ class EpsLoop(_Layout):
         ``on_segment``); `noise` the same for the measurement noise.  With
         `held` (an ``(m,)`` array) the plant gets that input and the
         controller's state is frozen: one hold interval of a sampled
-        controller (:mod:`ctrlbounds.simulation.sampled_run`).
+        controller (:mod:`ctrlbounds.simulation.run`).
         """
         plain = held is None and noise is None and (self.limits is None
                                                     or self.limits.anti_windup is None)

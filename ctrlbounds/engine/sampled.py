@@ -29,7 +29,7 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-__all__ = ["SampledController", "sampled", "zoh", "state_update"]
+__all__ = ["SampledController", "sampled", "zoh", "state_update", "Sampler"]
 
 
 def zoh(Ac, Bc, h):
@@ -133,7 +133,7 @@ def sampled(ctrl, h=None):
     >>> ctrl = cb.sampled(cb.state_feedback(A, B, L, K=2.0), 0.05)
     >>> resp = cb.simulate(cb.closed_loop(plant, phi, ctrl), 2.0, x0=[0.5])
     >>> resp.inside, resp.path
-    (True, 'sampled-exact')
+    (True, 'sampled')
     """
     if isinstance(ctrl, SampledController):
         raise TypeError("ctrl is already sampled (cb.sampled(ctrl, h)); pass the controller itself")
@@ -187,3 +187,39 @@ def state_update(ctrl_dyn, h, discrete):
                                f"[{t:.9g}, {t + h:.9g}]: {sol.message}")
         return sol.y[:, -1]
     return integrate
+
+
+class Sampler:
+    """The controller's side of a sampled loop: ``u_k`` and ``xi[k+1]`` at one sample.
+
+    The law is the loop's own (:meth:`~ctrlbounds.engine.loop.EpsLoop.actuated_control`:
+    measurement noise, input limits, anti-windup), with the state rate
+    ``(xi[k+1] - xi[k]) / h`` of :func:`state_update`; the anti-windup
+    corrects that rate, as it corrects ``xi'`` of a continuous controller.
+
+    Parameters
+    ----------
+    loop : EpsLoop
+        The loop, read with the run's parameters.
+    h : float
+        The sampling period.
+    discrete : bool
+        The controller is discrete-time (its update is a map).
+    noise : Signal or None
+        Measurement noise, read at the samples.
+    """
+
+    def __init__(self, loop, h, discrete, noise=None):
+        self.h = h
+        update = state_update(loop.controller, h, discrete)
+
+        def rate(t, xi, eps, c_in):
+            return (update(t, xi, eps, c_in) - xi) / h
+
+        reading = None if noise is None else (lambda t: noise(np.array([t]))[:, 0])
+        self._control = loop.actuated_control(reading, rate=rate)
+
+    def step(self, t, x, y, eps, xi, f):
+        """``(demand, applied, xi_next)`` at the sample `t`."""
+        demand, applied, xi_dot = self._control(t, x, y, eps, xi, f)
+        return demand, applied, xi + self.h * xi_dot if xi.size else xi

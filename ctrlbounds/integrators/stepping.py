@@ -54,7 +54,10 @@ class Segment(NamedTuple):
     `status` is 0 (reached the end), 1 (exit event at ``t_end``, state
     ``w_end``) or -1 (the solver failed or the work bound was reached at
     ``t_end``, the last time reached, with the state ``w_end`` there;
-    `message` says why).  `steps` counts the accepted steps.
+    `message` says why).  `steps` counts the accepted steps.  With
+    ``nodes=True`` (:func:`integrate_segment`), ``nodes_t`` and ``nodes_w``
+    are the start and every accepted step's end (the exit point last),
+    ``(K,)`` and ``(size, K)``; otherwise None.
     """
 
     t: np.ndarray
@@ -64,6 +67,8 @@ class Segment(NamedTuple):
     w_end: np.ndarray
     message: str
     steps: int
+    nodes_t: np.ndarray = None
+    nodes_w: np.ndarray = None
 
 
 def solver_class(method):
@@ -78,7 +83,7 @@ def solver_class(method):
 
 
 def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watch=None,
-                      **settings):
+                      nodes=False, **settings):
     """Integrate ``w' = rhs(t, w)`` over `span` until `leaving` crosses zero.
 
     Parameters
@@ -98,6 +103,9 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
         Most accepted steps in this segment.
     watch : callable, optional
         ``watch(t_old, w_old, t_new, w_new)`` after every accepted step.
+    nodes : bool, optional
+        Keep the accepted steps (``Segment.nodes_t``/``nodes_w``), where
+        the verdict looks for extrema between output times.
     **settings
         ``rtol``, ``atol``, ``max_step``, ... of the solver.
 
@@ -110,9 +118,18 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
     size = w.size
     ts, ys = [np.empty(0)], [np.empty((size, 0))]
 
+    node_t, node_w = ([a], [w.copy()]) if nodes else (None, None)
+
     def result(status, t_end, w_end, message, steps):
+        w_end = np.array(w_end, dtype=float)
+        kept = (None, None)
+        if nodes:
+            if status == 1 and t_end > node_t[-1]:
+                node_t.append(float(t_end))
+                node_w.append(w_end)
+            kept = (np.array(node_t), np.column_stack(node_w))
         return Segment(np.concatenate(ts), np.concatenate(ys, axis=1), status, float(t_end),
-                       np.array(w_end, dtype=float), message, steps)
+                       w_end, message, steps, *kept)
 
     times, bisect_right = t_eval.tolist(), bisect.bisect_right
     g_old = leaving(w)
@@ -162,4 +179,7 @@ def integrate_segment(rhs, span, w0, t_eval, leaving, *, method, max_steps, watc
         if watch is not None:
             watch(t_old, w_old, t_new, w_new)
         t_old, w_old, g_old = t_new, w_new.copy(), g_new
+        if nodes and t_new > node_t[-1]:
+            node_t.append(t_new)
+            node_w.append(w_old)
     return result(0, t_old, w_old, "reached the end of the segment", steps)

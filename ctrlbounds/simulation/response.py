@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
+from .verdict import outcome
+
 __all__ = ["CorridorResponse", "CorridorExit", "SaturationSummary", "saturation_summary"]
 
 
@@ -90,7 +92,14 @@ class CorridorResponse(ct.TimeResponseData):
     inside : bool
         True when the output stayed strictly inside for the whole run.
     min_margin : float
-        Smallest margin over channels and samples.
+        Smallest margin over channels along the whole trajectory: the
+        output times and, between them, the solver's accepted steps, with
+        the extremum located on a dense re-integration of the steps about it
+        (:func:`ctrlbounds.simulation.verdict.trajectory_extrema`); not
+        only the minimum of ``margin``, which holds the output times.
+    max_abs_u, max_abs_eps : float
+        The peaks of ``|u|`` (what the plant received) and ``|eps|`` along
+        the whole trajectory, found the same way.
     t_exit, exit_channel, exit_value : float, int, float or None
         Where a run left its corridor (None when it did not).
     drift : (v, M) ndarray
@@ -98,10 +107,9 @@ class CorridorResponse(ct.TimeResponseData):
         (the integration's consistency error); zeros for ``y = C x``.
     path : str
         ``"matrix"`` (plant and controller integrated as matrices),
-        ``"functions"`` (the blocks' own functions called),
-        ``"sampled-exact"`` (a sampled controller, the plant in closed form
-        between samples) or ``"sampled-stepper"`` (a sampled controller,
-        the plant integrated between samples).
+        ``"functions"`` (the blocks' own functions called) or
+        ``"sampled"`` (a sampled controller: the loop with its input held,
+        integrated with the exit event between samples).
     u_demand : (m, M) ndarray
         What the controller asked for; ``u`` is what the plant received
         (equal without ``u_limits``).
@@ -135,7 +143,7 @@ class CorridorResponse(ct.TimeResponseData):
 
     def __init__(self, *args, lower, upper, margin, drift=None, path="matrix", t_exit=None,
                  exit_channel=None, exit_value=None, u_demand=None, u_applied=None,
-                 u_min=None, u_max=None, sample_period=None, **kwargs):
+                 u_min=None, u_max=None, sample_period=None, extrema=None, **kwargs):
         super().__init__(*args, **kwargs)
         applied = self.signal("u") if u_applied is None else u_applied
         self.u_demand = applied if u_demand is None else u_demand
@@ -153,8 +161,11 @@ class CorridorResponse(ct.TimeResponseData):
         self.t_exit = t_exit
         self.exit_channel = exit_channel
         self.exit_value = exit_value
-        self.inside = bool(t_exit is None and margin.size and np.all(margin > 0))
-        self.min_margin = float(np.min(margin)) if margin.size else float("nan")
+        verdict = outcome(margin, applied, self.signal("eps"), t_exit, exit_channel,
+                          extrema=extrema)
+        self.inside = verdict.inside
+        self.min_margin = verdict.min_margin
+        self.max_abs_u, self.max_abs_eps = verdict.max_abs_u, verdict.max_abs_eps
 
     def signal(self, prefix):
         """Rows of the outputs whose label starts with ``prefix[``: ``(count, M)``."""

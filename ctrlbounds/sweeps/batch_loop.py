@@ -31,11 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..blocks.transform_block import saturation_limit
 from ..integrators.batch_rk import solve_batch
 from ..engine.loop import FusedLoop
 from ..families.structure import structure_key
 from ..integrators.batch_radau import solve_batch_radau
+from ..simulation.schedule import restart_schedule
+from ..simulation.verdict import (Outcome, exit_channel, leaving_batch, lowest as _lowest,
+                                  outcome, thresholds)
 
 __all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
 
@@ -48,65 +50,21 @@ _TINY = np.finfo(float).tiny
 _OUTCOME_BLOCK = 64
 
 
-@dataclass(frozen=True)
-class CaseOutcome:
-    """What a sweep keeps of one simulated case.
-
-    Attributes
-    ----------
-    inside : bool
-        True when the output stayed strictly inside for the whole run.
-    min_margin : float
-        Smallest distance to a bound over channels and output times.
-    max_abs_u, max_abs_eps : float
-        Largest ``|u_i|`` and ``|eps_k|`` over the output times.
-    t_exit : float
-        Exit time, NaN when the case stayed inside.
-    exit_channel : int
-        Channel that left, -1 when none.
-    max_abs_x : float
-        Largest ``|x(t)|`` (Euclidean norm of the plant state) over the
-        output times: the region the hypothesis checks look at; NaN when
-        the plant's state is not known.
-    """
-
-    inside: bool
-    min_margin: float
-    max_abs_u: float
-    max_abs_eps: float
-    t_exit: float
-    exit_channel: int
-    max_abs_x: float = float("nan")
+#: What a sweep keeps of one case: the one verdict (:class:`~ctrlbounds.simulation.verdict.Outcome`).
+CaseOutcome = Outcome
 
 
 def outcome_of(response, n=None):
-    """The :class:`CaseOutcome` of a :class:`~ctrlbounds.CorridorResponse`.
+    """The :class:`~ctrlbounds.simulation.verdict.Outcome` of a :class:`~ctrlbounds.CorridorResponse`.
 
     `n`: the number of plant states (the first `n` states of the response),
-    for ``max_abs_x``; None leaves it NaN.
+    for ``max_abs_x``; None leaves it NaN.  The extrema are the response's,
+    taken along its whole trajectory.
     """
     x = None if n is None else np.asarray(response.states)[:n]
-    return _outcome(response.margin, response.signal("u"), response.signal("eps"),
-                    response.t_exit, response.exit_channel, x)
-
-
-def _max_norm(x):
-    """``max_t |x(t)|`` of ``(n, M)`` samples; NaN for None."""
-    if x is None or x.size == 0:
-        return float("nan") if x is None else 0.0
-    return float(np.sqrt(np.max(np.sum(x * x, axis=0))))
-
-
-def _outcome(margin, u, eps, t_exit, exit_channel, x=None):
-    return CaseOutcome(
-        inside=bool(t_exit is None and margin.size and np.all(margin > 0)),
-        min_margin=float(np.min(margin)),
-        max_abs_u=float(np.max(np.abs(u))) if u.size else 0.0,
-        max_abs_eps=float(np.max(np.abs(eps))),
-        t_exit=float("nan") if t_exit is None else float(t_exit),
-        exit_channel=-1 if exit_channel is None else int(exit_channel),
-        max_abs_x=_max_norm(x),
-    )
+    return outcome(response.margin, response.signal("u"), response.signal("eps"),
+                   response.t_exit, response.exit_channel, x,
+                   extrema=(response.min_margin, response.max_abs_eps, response.max_abs_u))
 
 
 # -- grouping ------------------------------------------------------------------------
@@ -301,7 +259,7 @@ class BatchLoop:
 
     def exit_limits(self, t0, exit_margin):
         """``|eps|`` at which each case counts as having left, shape (N, v)."""
-        per_phi = [saturation_limit(phi, t0, exit_margin) for phi in self.phis]
+        per_phi = [thresholds(phi, t0, exit_margin) for phi in self.phis]
         return np.stack([per_phi[k] for k in self.owner])
 
     def _per_transform(self, func, parts, *arrays):
@@ -413,13 +371,8 @@ class BatchLoop:
         return J.transpose(2, 0, 1)
 
     def event(self, limits):
-        """Exit event ``limit - |eps|`` per channel (terminal, direction -1)."""
-        nz, n = self.nz, self.n
-
-        def leaving(t, X, cases):
-            return limits[cases] - np.abs(X[:, nz:n])
-
-        return leaving
+        """Exit event ``limit - |eps|`` per channel (terminal, direction -1): the verdict's test."""
+        return leaving_batch(slice(self.nz, self.n), limits)
 
     def initial_states(self, x0s, t0):
         """``w0 = (N x0, Phi^-1(L x0, t0), xi0)`` of every case (one inverse per transform)."""
@@ -466,9 +419,7 @@ def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callbac
     """
     loop = BatchLoop(specs, signal)
     limits = loop.exit_limits(T[0], exit_margin)
-    cuts = np.unique(np.concatenate(
-        [np.asarray(signal.breakpoints(T[0], T[-1]), dtype=float)]
-        + [np.asarray(phi.corridor.breakpoints(T[0], T[-1]), dtype=float) for phi in loop.phis]))
+    cuts = restart_schedule(T[0], T[-1], [signal] + [phi.corridor for phi in loop.phis])
     solution = SOLVERS[method](
         loop, (T[0], T[-1]), loop.initial_states(x0s, T[0]), t_eval=T, rtol=rtol,
         atol=atol, breakpoints=cuts, event=loop.event(limits),
@@ -522,18 +473,78 @@ def _complete_outcomes(loop, phi, solution, rows):
     size = w.shape[1]
     u = (np.einsum("rmk,rkt->rmt", U[:, :, :size], w)
          + np.einsum("rmk,rkt->rmt", U[:, :, size:], y))                # (r, m, M)
-    min_margin = margin.min(axis=(1, 2))
-    max_u = (np.maximum(u.max(axis=(1, 2)), -u.min(axis=(1, 2))) if u.shape[1]
-             else np.zeros(rows.size))
-    max_eps = np.abs(eps).max(axis=(1, 2))
     Wz = np.stack([loop.loops[i].Wz for i in rows.tolist()])            # (r, n, nz)
     Wy = np.stack([loop.loops[i].Wy for i in rows.tolist()])            # (r, n, v)
     x = np.einsum("rnk,rkt->rnt", Wz, w[:, :nz]) + np.einsum("rnk,rkt->rnt", Wy, y)
-    max_x = np.sqrt(np.max(np.sum(x * x, axis=1), axis=1))
-    return [CaseOutcome(inside=bool(mm > 0), min_margin=float(mm), max_abs_u=float(mu),
-                        max_abs_eps=float(me), t_exit=float("nan"), exit_channel=-1,
-                        max_abs_x=float(mx))
-            for mm, mu, me, mx in zip(min_margin, max_u, max_eps, max_x)]
+    extrema = _dense_extrema(loop, phi, solution.t, w, rows, U,
+                             (margin.min(axis=1), np.abs(eps).max(axis=1),
+                              np.abs(u).max(axis=1) if u.shape[1] else np.zeros(margin[:, 0].shape)))
+    return [outcome(margin[r], u[r], eps[r], None, None, x[r], extrema=extrema[r])
+            for r in range(rows.size)]
+
+
+#: Steps of the dense re-integration about a sample where a case is extreme.
+_DENSE_STEPS = 32
+
+
+def _dense_extrema(loop, phi, t, w, rows, U, series):
+    """``(min margin, max|eps|, max|u|)`` per case between the output times too.
+
+    The verdict's rule (:func:`~ctrlbounds.simulation.verdict.trajectory_extrema`)
+    on the batch path: about the output time where a case is extreme, the
+    two output intervals are integrated again, all cases and the three
+    quantities at once, by classical Runge-Kutta in :data:`_DENSE_STEPS`
+    steps on the same right-hand side, and the best point is polished by a
+    parabola.  A re-integration that does not land on the solver's next
+    sample (to ``1e-6`` relative) is not used.
+    """
+    r, M = rows.size, t.size
+    found = np.column_stack([series[0].min(axis=1), -series[1].max(axis=1),
+                             -series[2].max(axis=1)])                        # (r, 3), minimised
+    if M < 3:
+        return [(a, -b, -c) for a, b, c in found]
+    picks = [np.argmin(series[0], axis=1), np.argmax(series[1], axis=1),
+             np.argmax(series[2], axis=1)]
+    index = np.concatenate(picks)                                           # (3r,)
+    case = np.tile(np.arange(r), 3)
+    lo, hi = np.clip(index - 1, 0, M - 1), np.clip(index + 1, 0, M - 1)
+    grid, states = _rk4(loop, t[lo], t[hi], w[case, :, lo], rows[case])     # (3r, P), (3r, d, P)
+    target = w[case, :, hi]
+    landed = np.all(np.abs(states[:, :, -1] - target) <= 1e-6 * (1.0 + np.abs(target)), axis=1)
+    nz, n, size = loop.nz, loop.n, loop.size
+    P = grid.shape[1]
+    with np.errstate(all="ignore"):
+        eps = states[:, nz:n]                                               # (3r, v, P)
+        flat = np.ascontiguousarray(eps.transpose(1, 0, 2)).reshape(loop.v, -1)
+        times = grid.reshape(-1)
+        y = phi.phi(flat, times).reshape(loop.v, 3 * r, P).transpose(1, 0, 2)
+        margin = phi.margin(flat, times).reshape(loop.v, 3 * r, P).min(axis=0)
+        Uc = U[case]
+        u = (np.einsum("rmk,rkt->rmt", Uc[:, :, :size], states)
+             + np.einsum("rmk,rkt->rmt", Uc[:, :, size:], y))
+        values = [margin, -np.abs(eps).max(axis=1),
+                  -np.abs(u).max(axis=1) if u.shape[1] else np.zeros((3 * r, P))]
+    for j in np.flatnonzero(landed & np.all(np.isfinite(states[:, :, -1]), axis=1)).tolist():
+        k, c = divmod(j, r)
+        found[c, k] = min(found[c, k], _lowest(grid[j], values[k][j]))
+    return [(a, -b, -c) for a, b, c in found]
+
+
+def _rk4(loop, t_lo, t_hi, X, cases):
+    """Classical Runge-Kutta from `t_lo` to `t_hi` per row: the grids and the states on them."""
+    h = ((t_hi - t_lo) / _DENSE_STEPS)[:, None]
+    states, X = [X], X.copy()
+    with np.errstate(all="ignore"):
+        for j in range(_DENSE_STEPS):
+            t = t_lo + j * h[:, 0]
+            k1 = loop.rhs(t, X, cases)
+            k2 = loop.rhs(t + h[:, 0] / 2, X + h / 2 * k1, cases)
+            k3 = loop.rhs(t + h[:, 0] / 2, X + h / 2 * k2, cases)
+            k4 = loop.rhs(t + h[:, 0], X + h * k3, cases)
+            X = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            states.append(X)
+    grid = t_lo[:, None] + h * np.arange(_DENSE_STEPS + 1)[None]
+    return grid, np.stack(states, axis=-1)
 
 
 def _case_outcome(loop, i, solution, limit):
@@ -561,6 +572,6 @@ def _case_outcome(loop, i, solution, limit):
     eps = w[loop.nz:loop.n]
     y = fused.phi.phi(eps, t)
     u = loop.law_maps[i] @ np.vstack([w, y])
-    channel = None if exit_time is None else int(np.argmax(np.abs(eps[:, -1]) / limit))
+    channel = None if exit_time is None else exit_channel(eps[:, -1], limit)
     x = fused.Wz @ w[:loop.nz] + fused.Wy @ y
-    return _outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel, x)
+    return outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel, x)

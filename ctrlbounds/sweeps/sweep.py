@@ -78,7 +78,8 @@ import numpy as np
 from .._validation import as_positive, as_time_grid
 from ..simulation.signals import as_signal
 from ..simulation.options import SimulationOptions
-from ..simulation.simulate import DEFAULTS, check_initial, initial_output, initial_states, simulate
+from ..simulation.simulate import DEFAULTS, initial_output, initial_states, simulate
+from ..simulation.verdict import check_initial
 from .batch_loop import SOLVERS, CaseOutcome, group_key, outcome_of, run_group
 from .hypotheses import HypothesisChecks, check_cases
 from .result import SweepInterrupted, SweepResult

@@ -244,6 +244,35 @@ class Transform(abc.ABC):
         return (_bisect_margin(margin_of, centre, -1.0, target),
                 _bisect_margin(margin_of, centre, 1.0, target))
 
+    def exit_threshold(self, margin, t=0.0):
+        """``|eps|`` at `margin` widths from either bound, per channel: the exit threshold.
+
+        ``max(|eps_low|, |eps_up|)`` of :meth:`eps_at_margin`: relative to
+        the width, so finite and the same at every offset of the corridor.
+        The simulator's exit test (:mod:`ctrlbounds.simulation.verdict`),
+        the batch solvers' and the transform block's saturation all read it.
+
+        Parameters
+        ----------
+        margin : float
+            A fraction of the width in ``(0, 1/2)``.
+        t : float or array_like, optional
+
+        Returns
+        -------
+        ndarray
+            ``(v,)``, or ``(v, M)`` for ``M`` times.
+
+        Examples
+        --------
+        >>> import ctrlbounds as cb
+        >>> phi = cb.eps_transform(cb.Corridor(1e6, 1e6 + 1), "logistic")
+        >>> round(float(phi.exit_threshold(1e-15)[0]), 6)  # ln((1 - 1e-15) / 1e-15)
+        34.538776
+        """
+        eps_low, eps_up = self.eps_at_margin(margin, t)
+        return np.maximum(np.abs(eps_low), np.abs(eps_up))
+
     def time_data(self, t):
         """What :meth:`evaluate_on` needs of the times `t` (default ``(t,)``).
 
