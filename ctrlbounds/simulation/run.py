@@ -34,8 +34,9 @@ import numpy as np
 
 from ..engine.sampled import Sampler
 from ..integrators.stepping import integrate_segment
+from .closed_form import HeldLinear, knot_grid, sample_propagators
 from .schedule import merge_tolerance, restart_schedule
-from .verdict import (REFINE_POINTS, check_corridor_around, exit_channel, leaving,
+from .verdict import (REFINE_POINTS, check_corridor_around, exit_channel, leaving, lowest,
                       raise_unless_exit, thresholds, trajectory_extrema)
 
 __all__ = ["run_loop", "sample_times", "Trajectory", "DisturbanceJumpWarning"]
@@ -136,6 +137,24 @@ def _sample_edges(edges, samples):
     return marks
 
 
+def _inverse_on(phi, times):
+    """``inverse(y, k, t)``: ``Phi^-1(y, t)`` at ``t = times[k]``, NaN outside the corridor.
+
+    An :class:`~ctrlbounds.EpsTransform` inverts its sigmoid on the bounds
+    evaluated once for all `times`; another transform calls its inverse.
+    """
+    sigmoid = getattr(phi, "sigmoid", None)
+    if sigmoid is None or not hasattr(phi, "distances"):
+        return lambda y, k, t: phi.inverse(y, t)
+    lower, upper = phi.corridor.lower(times), phi.corridor.upper(times)
+    width = upper - lower
+
+    def inverse(y, k, t):
+        return sigmoid.inverse((y - lower[:, k]) / width[:, k], (upper[:, k] - y) / width[:, k])
+
+    return inverse
+
+
 def _snap(T, edges):
     """Output times within the merge tolerance of a restart moved onto it.
 
@@ -174,14 +193,24 @@ class _Runner:
         return edges, _sample_edges(edges, samples)
 
     def run(self, T, X0, samples, watch):
-        loop, options = self.loop, self.options
-        self.limit = thresholds(self.phi, T[0], options.exit_margin)
-        g = leaving(loop.eps, self.limit)
+        """The whole run: ``(t, W, owner, t_exit)`` at the output times (owner: the piece)."""
+        loop = self.loop
+        self.limit = thresholds(self.phi, T[0], self.options.exit_margin)
         w = loop.initial_state(X0[: loop.n], X0[loop.n:], T[0])
         edges, is_sample = self.segments(T, samples)
-        snapped = _snap(T, edges)
+        t, W, owner, t_exit, _ = self.integrate(edges, is_sample, T, _snap(T, edges), w, watch)
+        return t, W, owner, t_exit
+
+    def integrate(self, edges, is_sample, T, snapped, w, watch, held=None):
+        """Segments ``edges[j], edges[j+1]``; a sample edge reads the controller.
+
+        Returns ``(t, W, owner, t_exit, w_end)`` for the output times `T`
+        (integrated at `snapped`) in ``[edges[0], edges[-1]]``.
+        """
+        loop, options = self.loop, self.options
+        g = leaving(loop.eps, self.limit)
         times, states, owner, exit_time = [], [], [], None
-        budget, held, pending = options.max_steps, None, None
+        budget, pending = options.max_steps, None
         for j, (a, b) in enumerate(zip(edges[:-1].tolist(), edges[1:].tolist())):
             last = j == edges.size - 2
             mask = (snapped >= a) & ((snapped <= b) if last else (snapped < b))
@@ -216,12 +245,151 @@ class _Runner:
                 states += [seg.y[:, inside], seg.w_end[:, None]]
                 owner += [len(self.pieces) - 1] * (int(inside.sum()) + 1)
                 self.pieces[-1].b = exit_time
-                break
+                return (np.concatenate(times), np.concatenate(states, axis=1), np.array(owner),
+                        exit_time, seg.w_end)
             times.append(wanted)  # seg.t is `ends`: keep, then b
             states.append(seg.y[:, : keep.size])
             owner += [len(self.pieces) - 1] * keep.size
             w = seg.y[:, -1]
-        return np.concatenate(times), np.concatenate(states, axis=1), np.array(owner), exit_time
+        return (np.concatenate(times), np.concatenate(states, axis=1), np.array(owner),
+                exit_time, w)
+
+    # -- a held linear plant in closed form ----------------------------------------------
+    def run_linear(self, T, X0, samples, watch, model):
+        """The sampled run of ``x' = A x + B u + D f``: closed form, the stepper where unproven.
+
+        Returns a :class:`Trajectory`, or None when the closed form and the
+        stepper disagree about an exit at a sample (then the caller runs
+        :meth:`run`).  See :mod:`ctrlbounds.simulation.closed_form`.
+        """
+        loop, phi, options = self.loop, self.phi, self.options
+        self.limit = thresholds(phi, T[0], options.exit_margin)
+        edges, is_sample = self.segments(T, samples)
+        snapped = _snap(T, edges)
+        starts = edges[:-1][is_sample[:-1]]
+        ends = np.append(starts[1:], T[-1])
+        tol = float(merge_tolerance(max(abs(T[0]), abs(T[-1]))))
+        knots, first = knot_grid(starts, snapped, ends, edges[1:-1][~is_sample[1:-1]], tol)
+        prop = HeldLinear(model, phi.corridor, self.signal, options.exit_margin)
+        lengths = np.diff(knots)
+        E, GB, nodes = prop.matrices(lengths, tol)
+        Phi, Psi, S, index, counts = sample_propagators(E, GB, prop.forcing(knots, lengths, nodes),
+                                                        first)
+        Xs, U, Udem, XI, done = self._recursion(starts, ends, X0, Phi, Psi, S, counts, prop.L)
+        if done == 0:
+            return None
+        ks = slice(0, done)
+        states = (np.einsum("kpab,kb->kpa", Phi[ks], Xs[ks])
+                  + np.einsum("kpab,kb->kpa", Psi[ks], U[ks]) + S[ks])
+        X = np.empty((int(first[done]) + 1, prop.n))
+        valid = index[ks] >= 0
+        X[index[ks][valid]] = states[valid]
+        sample_of = np.append(np.repeat(np.arange(done), counts[:done]), done - 1)
+        held_f = self._held_signal(knots[: X.shape[0]], first[: done + 1])
+        ok = prop.proven(knots[: X.shape[0]], X, U[sample_of[:-1]], held_f)
+        unproven = np.flatnonzero(~np.logical_and.reduceat(ok, first[:done])) if ok.size \
+            else np.zeros(0, dtype=int)
+        t_exit, exit_state, exit_sample = None, None, None
+        for k in unproven.tolist():
+            inner = (edges >= starts[k]) & (edges <= ends[k])
+            sub = edges[inner]
+            w = loop.initial_state(Xs[k], XI[k], starts[k])
+            _, _, _, t_end, w_end = self.integrate(sub, np.zeros(sub.size, dtype=bool),
+                                                   np.zeros(0), np.zeros(0), w, watch,
+                                                   held=(Udem[k], U[k]))
+            if t_end is not None:
+                t_exit, exit_state, exit_sample = t_end, w_end, k
+                break
+        if t_exit is None and done < starts.size:
+            return None  # the closed form left at a sample the stepper did not see leave
+        return self._linear_trajectory(T, snapped, knots, X, sample_of, U, Udem, XI, t_exit,
+                                       exit_state, exit_sample, prop)
+
+    def _recursion(self, starts, ends, X0, Phi, Psi, S, counts, L):
+        """The controller at every sample over the closed form; stops where y is outside."""
+        loop, phi = self.loop, self.phi
+        K, n = starts.size, loop.n
+        end = np.arange(K), counts
+        Phi_end, Psi_end, S_end = Phi[end], Psi[end], S[end]
+        m = Psi.shape[-1]
+        Xs, U, Udem, XI = np.empty((K, n)), np.empty((K, m)), np.empty((K, m)), np.empty((K, loop.q))
+        x, xi, done = np.array(X0[:n], dtype=float), np.array(X0[n:], dtype=float), K
+        inverse = _inverse_on(phi, starts)
+        for k, (a, b) in enumerate(zip(starts.tolist(), ends.tolist())):
+            y = L @ x
+            with np.errstate(invalid="ignore", divide="ignore"):
+                eps = inverse(y, k, a)
+            total = float(np.sum(eps))
+            if total - total != 0.0:
+                done = k  # outside at this sample: the exit was before it
+                break
+            f = self.signal.on_segment(a, b)(a) if self.signal.size else np.zeros(0)
+            demand, u, xi_next = self.sampler.step(a, x, y, eps, xi.copy(), f)
+            Xs[k], U[k], Udem[k], XI[k] = x, u, demand, xi
+            x = Phi_end[k] @ x + Psi_end[k] @ u + S_end[k]
+            xi = xi_next
+        return Xs, U, Udem, XI, done
+
+    def _held_signal(self, knots, first):
+        """Per knot interval: True where the disturbance is constant on it."""
+        held = np.ones(knots.size - 1, dtype=bool)
+        if not self.signal.size:
+            return held
+        for k in range(first.size - 1):
+            a, b = first[k], first[k + 1]
+            if self.signal._constant_on(knots[a], knots[b]) is None:
+                held[a:b] = [self.signal._constant_on(knots[i], knots[i + 1]) is not None
+                             for i in range(a, b)]
+        return held
+
+    def _linear_trajectory(self, T, snapped, knots, X, sample_of, U, Udem, XI, t_exit,
+                           exit_state, exit_sample, prop):
+        """The :class:`Trajectory` of :meth:`run_linear`: outputs on the knots, the exit appended."""
+        loop, phi = self.loop, self.phi
+        tol = float(merge_tolerance(max(abs(T[0]), abs(T[-1]))))
+        rows = np.searchsorted(knots, snapped - tol)
+        mask = rows < X.shape[0]
+        if t_exit is not None:
+            mask &= snapped < t_exit
+        t, rows = T[mask], rows[mask]
+        kk = sample_of[rows]
+        x, u, demand = X[rows].T, U[kk].T, Udem[kk].T
+        xi = XI[kk].T if loop.q else np.zeros((0, t.size))
+        y = prop.L @ x
+        with np.errstate(invalid="ignore", divide="ignore"):
+            eps = phi.inverse(y, t) if t.size else np.zeros((phi.v, 0))
+        last_knot = X.shape[0]
+        if t_exit is not None:
+            _, e_exit, xi_exit = loop.split(exit_state)
+            y_exit = phi.phi(e_exit, t_exit)
+            t = np.append(t, t_exit)
+            x = np.column_stack([x, loop.plant_state(exit_state, y_exit)])
+            y, eps = np.column_stack([y, y_exit]), np.column_stack([eps, e_exit])
+            u = np.column_stack([u, U[exit_sample]])
+            demand = np.column_stack([demand, Udem[exit_sample]])
+            xi = np.column_stack([xi, XI[exit_sample]]) if loop.q else np.zeros((0, t.size))
+            last_knot = int(np.searchsorted(knots, t_exit))
+        margin = phi.margin(eps, t)
+        channel = None if t_exit is None else exit_channel(eps[:, -1], self.limit)
+        extrema = self._knot_extrema(knots[:last_knot], X[:last_knot], U[sample_of[:last_knot]])
+        if self.pieces:
+            more = self.extrema(np.zeros(0), np.zeros((loop.size, 0)), np.zeros(0, dtype=int))
+            extrema = (min(extrema[0], more[0]), max(extrema[1], more[1]),
+                       max(extrema[2], more[2]))
+        return Trajectory(t=t, x=x, xi=xi, y=y, u=u, demand=demand, eps=eps, margin=margin,
+                          drift=np.zeros_like(margin), t_exit=t_exit, channel=channel,
+                          path="sampled", extrema=extrema)
+
+    def _knot_extrema(self, knots, X, U):
+        """``(min margin, max|eps|, max|u|)`` on the knots, the margin polished by a parabola."""
+        if knots.size == 0:
+            return np.inf, 0.0, 0.0
+        y = self.loop.plant.C @ X.T if self.loop.plant.C is not None else X.T
+        with np.errstate(invalid="ignore", divide="ignore"):
+            eps = self.phi.inverse(y, knots)
+        margin = np.min(self.phi.corridor.margin(y, knots), axis=0)
+        return (lowest(knots, margin), float(np.max(np.abs(eps))),
+                float(np.max(np.abs(U))) if U.size else 0.0)
 
     def _sample(self, a, b, w, pending):
         """The controller at the sample `a`: the state with its ``xi[k]``, ``(demand, u_k)``."""
@@ -328,6 +496,12 @@ def run_loop(spec, loop, T, X0, signal, noise, options, watch):
     runner = _Runner(spec, loop, signal, noise, options)
     samples = (sample_times(T, spec.sample_period, options.max_steps) if spec.sampled
                else np.zeros(0))
+    model = spec.model
+    if spec.sampled and model is not None and model.G is None:
+        closed = runner.run_linear(T, X0, samples, watch, model)
+        if closed is not None:
+            return closed
+        runner = _Runner(spec, loop, signal, noise, options)
     t, W, owner, t_exit = runner.run(T, X0, samples, watch)
     x, y, demand, u, eps, xi = runner.signals(t, W, owner)
     margin = loop.phi.margin(eps, t)
