@@ -11,7 +11,7 @@
 from .actuators import InputLimits, input_limits
 from .sampled import SampledController, sampled, zoh
 
-from .closed_loop import ClosedLoopSpec, closed_loop
+from .closed_loop import ClosedLoop, ClosedLoopSpec, closed_loop
 from .loop import EpsLoop, FusedLoop
 from .systems import BlockError, ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
 
@@ -21,6 +21,7 @@ __all__ = [
     "SampledController",
     "sampled",
     "zoh",
+    "ClosedLoop",
     "ClosedLoopSpec",
     "closed_loop",
     "EpsLoop",

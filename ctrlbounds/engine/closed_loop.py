@@ -26,7 +26,7 @@ from .loop import EpsLoop, FusedLoop
 from .sampled import SampledController, sampled
 from .systems import ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
 
-__all__ = ["ClosedLoopSpec", "closed_loop"]
+__all__ = ["ClosedLoop", "ClosedLoopSpec", "closed_loop"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,6 +112,56 @@ class ClosedLoopSpec:
                        limits=self.limits)
 
 
+class ClosedLoop(ct.InterconnectedSystem):
+    """A corridor closed loop: python-control's interconnection with what it composed.
+
+    Built by :func:`closed_loop` (not directly), as python-control builds
+    its ``LinearICSystem`` from an interconnection: the interconnected
+    system's structure is taken over, and :attr:`spec` records the blocks
+    as the engine reads them.  It is a ``ct.InterconnectedSystem`` in every
+    respect (``ct.input_output_response`` runs it).
+
+    Attributes
+    ----------
+    spec : ClosedLoopSpec
+        The transform, the blocks and the run modes (limits, sampling).
+    """
+
+    def __init__(self, io_sys, spec):
+        ct.InputOutputSystem.__init__(
+            self, name=io_sys.name, inputs=list(io_sys.input_labels),
+            outputs=list(io_sys.output_labels), states=list(io_sys.state_labels), dt=io_sys.dt)
+        vars(self).update(vars(io_sys))  # the interconnection's structure, as LinearICSystem does
+        self.spec = spec
+
+
+def _relabel(system, role, inputs, outputs):
+    """A copy of `system` whose signals named in `inputs`/`outputs` (dicts) are renamed."""
+    missing = [name for name in inputs if name not in system.input_labels] + \
+        [name for name in outputs if name not in system.output_labels]
+    if missing:
+        raise ValueError(
+            f"the {role} {system.name!r} has no signal(s) {missing}; its inputs are "
+            f"{list(system.input_labels)} and its outputs {list(system.output_labels)}")
+    if not any(name in inputs for name in system.input_labels) and \
+            not any(name in outputs for name in system.output_labels):
+        return system
+    copy = system.copy(name=system.name)
+    copy.set_inputs([inputs.get(name, name) for name in system.input_labels])
+    copy.set_outputs([outputs.get(name, name) for name in system.output_labels])
+    return copy
+
+
+def _names(kind, names, prefix):
+    """``{user name: prefix[i]}`` for the signals a user named, or an empty dict."""
+    if names is None:
+        return {}
+    names = [names] if isinstance(names, str) else list(names)
+    if not all(isinstance(name, str) for name in names) or len(set(names)) != len(names):
+        raise ValueError(f"{kind} must be distinct signal names (str), got {names!r}")
+    return {name: f"{prefix}[{i}]" for i, name in enumerate(names)}
+
+
 def _labels(prefix, size):
     return [f"{prefix}[{i}]" for i in range(size)]
 
@@ -128,8 +178,8 @@ def _stand_in(ctrl_sys):
                     outputs=list(ctrl_sys.output_labels), name=ctrl_sys.name)
 
 
-def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
-                anti_windup=None, tracking_time=None):
+def closed_loop(plant, phi, ctrl, *, name=None, inputs=None, disturbances=None, outputs=None,
+                output=None, u_limits=None, anti_windup=None, tracking_time=None):
     """Closed loop of a plant, the eps-transform and a controller.
 
     Parameters
@@ -153,6 +203,14 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
         a zero-order hold: :func:`~ctrlbounds.sampled` ``(ctrl, h)``, or a
         discrete-time python-control controller (``dt = h``) as it is.
     name : str, optional
+    inputs, disturbances, outputs : list of str, optional
+        python-control's signal names of the plant: its control inputs (in
+        the order of ``u``), its disturbance inputs (``f``) and the outputs
+        the corridor constrains (``y``); the controller outputs the control
+        inputs by the same names and may read those outputs by name.  By
+        default the plant's signals named ``u[i]``, ``f[j]`` and ``y[k]``.
+        Inside the loop they are ``u[i]``, ``f[j]``, ``y[k]``, as are the
+        closed loop's signals.
     output : None, "nonlinear" or (v, n) array_like, optional
         The plant's output map: detected when None (linear ``y = C x`` is
         integrated in exact eps-coordinates; otherwise in ``(x, eps)``
@@ -172,9 +230,10 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
 
     Returns
     -------
-    control.InterconnectedSystem
-        Inputs ``f[j]``; outputs ``y[k]``, ``u[i]``, ``eps[k]``; attribute
-        ``spec`` (:class:`~ctrlbounds.engine.ClosedLoopSpec`).
+    ClosedLoop
+        A ``control.InterconnectedSystem`` with inputs ``f[j]``, outputs
+        ``y[k]``, ``u[i]``, ``eps[k]`` and ``spec``
+        (:class:`~ctrlbounds.engine.ClosedLoopSpec`).
 
     Raises
     ------
@@ -203,6 +262,7 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
     """
     if not isinstance(phi, Transform):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
+    plant, ctrl = _named(plant, ctrl, inputs, disturbances, outputs)
     plant_dyn = plant_dynamics(plant, output=output)
     if plant_dyn.v != phi.v:
         raise ValueError(f"the plant has {plant_dyn.v} outputs y but the corridor has {phi.v} channels")
@@ -236,8 +296,26 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
                         if not lab.startswith("y[") and lab not in read],
         name=name,
     )
-    clsys.spec = ClosedLoopSpec(transform=phi, plant=plant_sys, controller=ctrl_sys,
-                                plant_dynamics=plant_dyn, controller_dynamics=ctrl_dyn,
-                                output=output, limits=limits, sample_period=period,
-                                discrete=discrete)
-    return clsys
+    spec = ClosedLoopSpec(transform=phi, plant=plant_sys, controller=ctrl_sys,
+                          plant_dynamics=plant_dyn, controller_dynamics=ctrl_dyn,
+                          output=output, limits=limits, sample_period=period,
+                          discrete=discrete)
+    return ClosedLoop(clsys, spec)
+
+
+def _named(plant, ctrl, inputs, disturbances, outputs):
+    """Plant and controller with the user's signal names renamed to ``u[i]``, ``f[j]``, ``y[k]``."""
+    controls, forces, ys = (_names("inputs", inputs, "u"), _names("disturbances", disturbances, "f"),
+                            _names("outputs", outputs, "y"))
+    if not (controls or forces or ys):
+        return plant, ctrl
+    if not isinstance(plant, ct.InputOutputSystem):
+        raise TypeError(f"plant must be a python-control IO system, got {type(plant).__name__}")
+    plant = _relabel(plant, "plant", {**controls, **forces}, ys)
+    inner = ctrl.controller if isinstance(ctrl, SampledController) else ctrl
+    if isinstance(inner, ct.InputOutputSystem):
+        reads = {name: new for name, new in ys.items() if name in inner.input_labels}
+        drives = {name: new for name, new in controls.items() if name in inner.output_labels}
+        inner = _relabel(inner, "controller", reads, drives)
+        ctrl = SampledController(inner, ctrl.h) if isinstance(ctrl, SampledController) else inner
+    return plant, ctrl
