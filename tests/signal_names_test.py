@@ -37,8 +37,8 @@ def test_named_signals_run_as_the_standard_names():
                            outputs=["speed"])
     plain = cb.closed_loop(standard_motor(), PHI, standard_pi())
     T = np.linspace(0.0, 2.0, 201)
-    a = cb.simulate(named, T, x0=[1000.0], f=5.0)
-    b = cb.simulate(plain, T, x0=[1000.0], f=5.0)
+    a = cb.simulate(named, T, x0=[1000.0], xi0=[100.0], f=5.0)
+    b = cb.simulate(plain, T, x0=[1000.0], xi0=[100.0], f=5.0)
     assert a.inside and b.inside
     np.testing.assert_array_equal(a.outputs, b.outputs)
     assert named.output_labels == plain.output_labels
@@ -51,8 +51,8 @@ def test_the_closed_loop_is_an_interconnected_system_carrying_its_spec():
     assert clsys.spec.transform is PHI
     # python-control runs it as it is (its own solver, the transform block in the loop)
     T = np.linspace(0.0, 0.5, 51)
-    ours = cb.simulate(clsys, T, x0=[1000.0, 0.0], f=5.0, rtol=1e-10, atol=1e-12)
-    theirs = ct.input_output_response(clsys, T, 5.0, [1000.0, 0.0],
+    ours = cb.simulate(clsys, T, x0=[1000.0, 100.0], f=5.0, rtol=1e-10, atol=1e-12)
+    theirs = ct.input_output_response(clsys, T, 5.0, [1000.0, 100.0],
                                       solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12})
     np.testing.assert_allclose(theirs.outputs[0], ours.signal("y")[0], rtol=0, atol=1e-6)
 
