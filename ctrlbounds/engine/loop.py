@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg
 
 from .actuators import measurement, state_gain_function, wind_guard
+from .matrices import control_rows, fused_map, law_state_rows, state_rows
 from .systems import BlockError
 
 __all__ = ["EpsLoop", "FusedLoop", "output_coordinates"]
@@ -399,25 +400,14 @@ class EpsLoop(_Layout):
         loop, not per segment), so that the loop costs one product before
         the plant's update function.
         """
-        law, n, p, v, size = self._law, self.n, self.p, self.v, self.size
+        law, n, p, v, size, q = self._law, self.n, self.p, self.v, self.size, self.q
         plant = self.plant
         ni = plant.u_positions.size + plant.f_positions.size
-        z, e, c, y = slice(0, p), slice(p, p + v), slice(p + v, size), slice(size, size + v)
-        S = np.zeros((n + ni + self.q, size + v + plant.l))
-        S[:n, z], S[:n, y] = self.Wz, self.Wy
-        U = np.zeros((plant.m, size + v))
-        U[:, e] = law.De
-        if law.Dx is not None:
-            U[:, z] += law.Dx @ self.Wz
-            U[:, y] += law.Dx @ self.Wy
-        if law.Dy is not None:
-            U[:, y] += law.Dy
-        if law.Cc is not None:
-            U[:, c] = law.Cc
-        S[n + plant.u_positions, : size + v] = U
+        S = np.zeros((n + ni + q, size + v + plant.l))
+        S[:n, : size + v] = state_rows(self.Wz, self.Wy, q)
+        S[n + plant.u_positions, : size + v] = control_rows(law, self.Wz, self.Wy, q)
         S[n + plant.f_positions, size + v + np.arange(plant.l)] = 1.0
-        if law.Ac is not None:
-            S[n + ni:, c], S[n + ni:, e] = law.Ac, law.Bc
+        S[n + ni:, : size + v] = law_state_rows(law, self.Wz, self.Wy, q)
         S.setflags(write=False)
         return S
 
@@ -634,47 +624,32 @@ class FusedLoop(_Layout):
         return np.zeros((self.v, np.size(t)))
 
     def linear_map(self):
-        """``H`` with ``M x' = H [w; y; f] + M G phi(x, t)`` and ``M = [N; L]``.
+        """``(H, MG)``: ``[M x'; xi'] = H [w; y; f] + [M G phi(x, t); 0]``, ``M = [N; L]``.
 
-        ``x = Wz z + Wy y`` and ``u = (Dx Wz) z + De eps + Cc xi + (Dx Wy + Dy) y``.
+        :func:`~ctrlbounds.engine.matrices.fused_map` of the plant and the law.
         """
-        model, law = self.model, self.law
-        n, m = self.n, model.m
-        zeros = np.zeros
-        Dx = law.Dx if law.Dx is not None else zeros((m, n))
-        Dy = law.Dy if law.Dy is not None else zeros((m, self.v))
-        Cc = law.Cc if law.Cc is not None else zeros((m, 0))
-        Kz, Ky = Dx @ self.Wz, Dx @ self.Wy + Dy
-        A, B = model.A, model.B
-        M = np.vstack([self.N, model.L])
-        columns = [A @ self.Wz + B @ Kz, B @ law.De, B @ Cc, A @ self.Wy + B @ Ky, model.D]
-        return M @ np.hstack(columns), (None if model.G is None else M @ model.G)
+        return fused_map(self.model, self.law, self.N, self.Wz, self.Wy)
 
     def make_rhs(self, disturbance):
         """Return ``rhs(t, w)``: one evaluation of ``Phi``, of ``f`` and one matrix product."""
         H, MG = self.linear_map()
         nonlinearity, Wz, Wy = self.model.nonlinearity, self.Wz, self.Wy
-        nz, v, size = self.nz, self.v, self.size
+        nz, v, n = self.nz, self.v, self.n
         evaluate = self.evaluate
-        Ac, Bc = self.law.Ac, self.law.Bc
         no_f = np.zeros(0)
         has_f = self.model.l > 0
-        concatenate, empty = np.concatenate, np.empty
+        concatenate = np.concatenate
         eps_rate = eps_rate_function(v)
 
         def rhs(t, w):
             eps = w[nz:nz + v]
             y, d_eps, d_t = evaluate(eps, t)
-            Mdx = H @ concatenate((w, y, disturbance(t) if has_f else no_f))
+            out = H @ concatenate((w, y, disturbance(t) if has_f else no_f))   # M x', xi'
             if MG is not None:
                 x = Wz @ w[:nz] + Wy @ y
-                Mdx += MG @ np.asarray(nonlinearity(x, t), dtype=float)
-            out = empty(size)
-            out[:nz] = Mdx[:nz]
+                out[:n] += MG @ np.asarray(nonlinearity(x, t), dtype=float)
             # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
-            out[nz:nz + v] = eps_rate(Mdx, nz, d_t, d_eps)              # (2_3)
-            if Ac is not None:
-                out[nz + v:] = Ac @ w[nz + v:] + Bc @ eps
+            out[nz:nz + v] = eps_rate(out, nz, d_t, d_eps)              # (2_3)
             return out
 
         return rhs

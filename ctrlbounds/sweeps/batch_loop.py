@@ -33,6 +33,7 @@ import numpy as np
 
 from ..integrators.batch_rk import solve_batch
 from ..engine.loop import FusedLoop
+from ..engine.matrices import control_rows
 from ..families.structure import structure_key
 from ..integrators.batch_radau import solve_batch_radau
 from ..simulation.schedule import restart_schedule
@@ -203,7 +204,7 @@ class BatchLoop:
         maps = [loop.linear_map() for loop in self.loops]
         has_g = first.model.G is not None
         matrices = {
-            "H": [self._full_map(loop, H) for loop, (H, _) in zip(self.loops, maps)],
+            "H": [H for H, _ in maps],
             "W": [np.hstack([loop.Wz, loop.Wy]) for loop in self.loops],
         }
         if has_g:
@@ -211,19 +212,10 @@ class BatchLoop:
         self._matrices = {name: np.ascontiguousarray(np.stack(mats, axis=-1))
                           for name, mats in matrices.items()}
         self._gathered = {}
-        self.law_maps = [_law_map(loop) for loop in self.loops]
+        self.law_maps = [control_rows(loop.law, loop.Wz, loop.Wy, loop.q) for loop in self.loops]
         self.nonlinearity = (_Nonlinearity(first.model.nonlinearity, first.n, first.model.k)
                              if has_g else None)
         self._transform_groups()
-
-    def _full_map(self, loop, H):
-        """``[w; y; f] -> (M x', xi')``: the rows of ``H`` plus the controller's."""
-        if loop.q == 0:
-            return H
-        xi_rows = np.zeros((loop.q, H.shape[1]))
-        xi_rows[:, loop.nz:loop.nz + loop.v] = loop.law.Bc
-        xi_rows[:, loop.nz + loop.v:loop.size] = loop.law.Ac
-        return np.vstack([H, xi_rows])
 
     def _pick(self, cases):
         """The per-case matrices of the rows `cases`, ``{name: (i, j, rows)}``.
@@ -426,15 +418,6 @@ def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callbac
         **({"jac": loop.jacobian, "callback": callback} if method == "Radau" else {}),
     )
     return _outcomes(loop, solution, limits)
-
-
-def _law_map(loop):
-    """``u = U [w; y]``: the law ``Cc xi + Dx x + Dy y + De eps`` with ``x = Wz z + Wy y``."""
-    law, m = loop.law, loop.model.m
-    Dx = law.Dx if law.Dx is not None else np.zeros((m, loop.n))
-    Dy = law.Dy if law.Dy is not None else np.zeros((m, loop.v))
-    Cc = law.Cc if law.Cc is not None else np.zeros((m, 0))
-    return np.hstack([Dx @ loop.Wz, law.De, Cc, Dx @ loop.Wy + Dy])
 
 
 def _outcomes(loop, solution, limits):
