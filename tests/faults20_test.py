@@ -1,0 +1,301 @@
+"""The fault suite of issue 20: nothing silent, every result and error picklable.
+
+Each test is one probe of the issue's adversarial review (its item number in
+the test's name or comment); each failed on 142ea30 and asserts the exact
+outcome now.  Items 3, 4, 8 and 9 (the simulator's sampled path and the
+sweep's checkpoint fingerprint) are tested with their fixes elsewhere.
+"""
+
+import copy
+import json
+import math
+import pickle
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+
+import control as ct
+import numpy as np
+import pytest
+
+import ctrlbounds as cb
+from ctrlbounds.sweeps import sweep
+
+import _faults20 as helpers
+
+A, B, L = [[0.0]], [[1.0]], [[1.0]]
+PHI = cb.eps_transform(cb.Corridor(-1.0, 1.0))
+
+
+def drift_plant():
+    """``x' = u + f`` with ``y = x``."""
+    return cb.linear_plant(A, B, L, D=[[1.0]])
+
+
+def user_plant():
+    """``x' = u + 0.5``: the plant of item 1, written by the user."""
+    return ct.nlsys(lambda t, x, u, p: [u[0] + 0.5], lambda t, x, u, p: [x[0]], states=1,
+                    inputs=["u[0]"], outputs=["y[0]"], name="plant")
+
+
+def minus_eps():
+    return ct.nlsys(None, lambda t, x, u, p: [-u[0]], inputs=["eps[0]"], outputs=["u[0]"],
+                    name="ctrl")
+
+
+def pi_controller():
+    """``xi' = eps``, ``u = -xi - eps`` (a controller with a state)."""
+    return ct.ss([[0.0]], [[1.0]], [[-1.0]], [[-1.0]], inputs=["eps[0]"], outputs=["u[0]"],
+                 states=["xi"], name="pi")
+
+
+# -- 1. a user's derivative that disagrees with the values ---------------------------------
+def test_1_wrong_function_bound_derivative_is_refused():
+    wrong = cb.FunctionBound(lambda t: -1 + 0 * t, lambda t: 5 + 0 * t)
+    with pytest.raises(ValueError, match=r"^the derivative of lower disagrees with lower in "
+                                         r"channel 0 at t=0\.0: the derivative of lower = 5\.0 "
+                                         r"but the central difference of lower is 0\.0 "
+                                         r"\(tolerance 2\.9e-10\); correct the derivative"):
+        cb.Corridor(wrong, 1.0)
+
+
+def test_1_the_right_derivative_gives_the_true_trajectory():
+    right = cb.Corridor(cb.FunctionBound(lambda t: -1 + 0 * t, lambda t: 0 * t), 1.0)
+    resp = cb.simulate(cb.closed_loop(user_plant(), cb.eps_transform(right), minus_eps()),
+                       np.linspace(0, 2, 201), x0=[0.0])
+    # eps' = (u + 0.5) / Phi'(eps) with u = -eps: eps -> 0.5, y -> Phi(0.5) = tanh(0.25)
+    assert 0.2 < resp.signal("y")[0, -1] < 0.26
+
+
+@pytest.mark.parametrize("side", ["dlower", "dupper"])
+def test_1_derivative_wrong_by_one_percent_is_refused(side):
+    bounds = {"dlower": (lambda t: np.sin(t) - 2, 1.0), "dupper": (-1.0, lambda t: np.sin(t) + 2)}
+    lower, upper = bounds[side]
+    with pytest.raises(ValueError, match=rf"^{side} disagrees with {side[1:]} in channel 0 at "
+                                         rf"t=0\.0: {side} = 1\.01 but the central difference"):
+        cb.Corridor(lower, upper, **{side: lambda t: 1.01 * np.cos(t)})
+
+
+def test_1_function_bound_derivative_in_a_sum_is_named():
+    part = cb.FunctionBound(np.sin, lambda t: 1.01 * np.cos(t), name="wave")
+    with pytest.raises(ValueError, match=r"^the derivative of wave in upper disagrees with wave "
+                                         r"in upper in channel 0 at t=0\.0"):
+        cb.Corridor(-3.0, part + 2.0)
+
+
+def test_1_derivative_is_checked_on_the_runs_grid():
+    # right on the check times [0, 1], wrong by 1 % after t = 1.5: found on the run's times
+    slope = lambda t: np.cos(t) * np.where(t < 1.5, 1.0, 1.01)  # noqa: E731
+    corridor = cb.Corridor(lambda t: np.sin(t) - 2, 2.0, dlower=slope, check_times=[0.0, 1.0])
+    clsys = cb.closed_loop(user_plant(), cb.eps_transform(corridor), minus_eps())
+    with pytest.raises(ValueError, match=r"^dlower disagrees with lower in channel 0 at t=1\.5"):
+        cb.simulate(clsys, np.linspace(0, 2, 201), x0=[0.0])
+
+
+# -- 2. inverted infinite input limits -------------------------------------------------------
+@pytest.mark.parametrize("limits, message", [
+    ((np.inf, -np.inf), r"u_min=inf and u_max=-inf"),
+    ((-np.inf, -np.inf), r"u_max=-inf"),
+    ((np.inf, 1.0), r"u_min=inf"),
+    ((np.inf, np.inf), r"u_min=inf"),
+    ((None, -np.inf), r"u_max=-inf"),
+])
+def test_2_inverted_infinite_limits_are_refused(limits, message):
+    with pytest.raises(ValueError, match=r"^u_limits must have u_min < u_max: " + message
+                                         + r" .* \(None, or -inf for u_min and inf for u_max, "
+                                           r"means unlimited\)"):
+        cb.closed_loop(drift_plant(), PHI, cb.state_feedback(A, B, L, K=2.0), u_limits=limits)
+
+
+def test_2_open_sides_are_still_unlimited():
+    limits = cb.closed_loop(drift_plant(), PHI, cb.state_feedback(A, B, L, K=2.0),
+                            u_limits=(-np.inf, np.inf)).spec.limits
+    assert limits.lower is None and limits.upper is None
+
+
+# -- 5. certified_input_bound with a bad eps bound --------------------------------------------
+@pytest.mark.parametrize("bound, error, message", [
+    (-1.0, ValueError, r"^eps_bound must be >= 0 \(a bound on \|eps\|\), got eps_bound\[0\]=-1\.0"),
+    (np.nan, ValueError, r"^eps_bound must be finite, got eps_bound\[0\]=nan"),
+    (np.inf, ValueError, r"^eps_bound must be finite, got eps_bound\[0\]=inf"),
+    ("a", TypeError, r"^eps_bound must be a number or one per eps channel \(1\), got 'a'"),
+    ([1.0, 2.0], ValueError, r"^eps_bound must be a number or one per eps channel \(1\), "
+                             r"got 2 values"),
+])
+def test_5_bad_eps_bound_is_refused(bound, error, message):
+    ctrl = cb.output_feedback([[0.5]], [[-2.0]])
+    with pytest.raises(error, match=message):
+        cb.certified_input_bound(ctrl, PHI, 5.0, eps_bound=bound)
+
+
+def test_5_bad_x_bound_is_refused():
+    ctrl = cb.state_feedback([[1.0]], B, L, K=2.0)
+    law = ctrl.law
+    assert law.Dx is not None and np.any(law.Dx)
+    with pytest.raises(ValueError, match=r"^x_bound must be >= 0 \(a bound on \|x_j\|\), "
+                                         r"got x_bound\[0\]=-1\.0"):
+        cb.certified_input_bound(ctrl, PHI, 5.0, eps_bound=1.0, x_bound=-1.0)
+    assert cb.certified_input_bound(ctrl, PHI, 5.0, eps_bound=0.0, x_bound=0.0).value == (0.0,)
+
+
+# -- 6, 7. pickling and deep copies ------------------------------------------------------------
+def _exit():
+    try:
+        helpers.exiting_run()
+    except cb.CorridorExit as exc:
+        return exc
+    raise AssertionError("the drift should leave its corridor")
+
+
+def _sweep_result():
+    return sweep(helpers.build_case, {"K": [0.1, 2.0]}, 1.0, n=2, sampler="grid", f=4.0,
+                 progress=False)
+
+
+def _public_exceptions():
+    from ctrlbounds.engine.systems import BlockError
+    from ctrlbounds.lmi import SolverUnavailableError
+
+    result = _sweep_result()
+    return {
+        "CorridorExit": _exit(),
+        "BlockError": BlockError("the output u of the controller 'bad' returned nan"),
+        "SolverUnavailableError": SolverUnavailableError("MOSEK is not installed"),
+        "DisturbanceJumpWarning": cb.DisturbanceJumpWarning("f jumped at t=1"),
+        "SweepInterrupted": cb.SweepInterrupted(result, "/tmp/checkpoint"),
+        "SweepInterrupted-no-checkpoint": cb.SweepInterrupted(result),
+    }
+
+
+def _same_exception(a, b):
+    assert type(a) is type(b)
+    assert str(a) == str(b) and a.args == b.args or (
+        isinstance(a, cb.SweepInterrupted) and str(a) == str(b))
+    for name in ("t", "channel", "value", "lower", "upper", "checkpoint"):
+        if hasattr(a, name):
+            assert getattr(a, name) == getattr(b, name), name
+    if hasattr(a, "response"):
+        np.testing.assert_array_equal(a.response.outputs, b.response.outputs)
+        assert a.response.t_exit == b.response.t_exit
+    if hasattr(a, "result"):
+        _same_sweep(a.result, b.result)
+
+
+def _same_sweep(a, b):
+    assert a.names == b.names and dict(a.params).keys() == dict(b.params).keys()
+    for name in a.names:
+        np.testing.assert_array_equal(a.params[name], b.params[name])
+    for field in ("status", "inside", "min_margin", "max_abs_u", "t_exit", "index", "max_abs_x"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    assert a.error == b.error and a.n_requested == b.n_requested and a.horizon == b.horizon
+    assert not b.params[a.names[0]].flags.writeable  # still frozen
+    with pytest.raises(TypeError):
+        b.params["K"] = np.zeros(2)
+
+
+ROUND_TRIPS = {"pickle": lambda x: pickle.loads(pickle.dumps(x)), "deepcopy": copy.deepcopy}
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("trip", ROUND_TRIPS)
+def test_6_every_public_exception_survives_a_round_trip(trip):
+    # every public exception and warning class of ctrlbounds is in the list
+    classes = {type(e).__name__ for e in _public_exceptions().values()}
+    assert classes >= {name for name in helpers.public_exception_names()}
+    for label, exc in _public_exceptions().items():
+        _same_exception(exc, ROUND_TRIPS[trip](exc))
+
+
+@pytest.mark.parametrize("trip", ROUND_TRIPS)
+def test_7_results_survive_a_round_trip(trip):
+    result = _sweep_result()
+    _same_sweep(result, ROUND_TRIPS[trip](result))
+    resp = _exit().response
+    back = ROUND_TRIPS[trip](resp)
+    assert isinstance(back, cb.CorridorResponse)
+    np.testing.assert_array_equal(back.outputs, resp.outputs)
+    assert (back.t_exit, back.exit_channel, back.min_margin) == (resp.t_exit, resp.exit_channel,
+                                                                 resp.min_margin)
+
+
+@pytest.mark.timeout(120)
+def test_6_process_pool_reports_the_exit_and_stays_usable():
+    with ProcessPoolExecutor(1) as pool:
+        with pytest.raises(cb.CorridorExit, match=r"^y\[0\] left the corridor through its upper "
+                                                  r"bound at t=(1|0\.99999\d*): ") as info:
+            pool.submit(helpers.exiting_run).result(timeout=60)
+        assert abs(info.value.t - 1.0) < 1e-6
+        assert pool.submit(helpers.inside_run).result(timeout=60) is True
+
+
+# -- 13. options that do nothing ---------------------------------------------------------------
+def test_13_anti_windup_without_limits_is_refused():
+    with pytest.raises(ValueError, match=r"^anti_windup='conditional' acts only on input limits, "
+                                         r"but u_limits is None: pass u_limits=\(u_min, u_max\) "
+                                         r"or drop anti_windup"):
+        cb.closed_loop(drift_plant(), PHI, pi_controller(), anti_windup="conditional")
+
+
+def test_13_tracking_time_without_back_calculation_is_refused():
+    for scheme in (None, "conditional"):
+        with pytest.raises(ValueError, match=rf"^tracking_time=0\.1 is used only by "
+                                             rf"anti_windup='back-calculation', got "
+                                             rf"anti_windup={scheme!r}"):
+            cb.closed_loop(drift_plant(), PHI, pi_controller(), u_limits=(-1, 1),
+                           anti_windup=scheme, tracking_time=0.1)
+
+
+def test_13_anti_windup_on_a_static_controller_is_refused():
+    with pytest.raises(ValueError, match=r"^anti_windup='back-calculation' needs a controller "
+                                         r"with states \(it corrects their derivative\); this "
+                                         r"controller is static: drop anti_windup"):
+        cb.closed_loop(drift_plant(), PHI, cb.state_feedback(A, B, L, K=2.0), u_limits=(-1, 1),
+                       anti_windup="back-calculation", tracking_time=0.1)
+
+
+# -- 14. raw errors and stale names -------------------------------------------------------------
+def test_14_nan_derivative_is_refused_when_built():
+    with pytest.raises(ValueError, match=r"^dlower is not finite in channel 0 at t=0\.0: nan"):
+        cb.Corridor(lambda t: -1 + 0 * t, 1.0, dlower=lambda t: np.nan)
+
+
+def test_14_empty_bound_is_refused():
+    with pytest.raises(ValueError, match=r"^lower must have at least one channel, got an empty "
+                                         r"array lower=\[\]"):
+        cb.Corridor(np.array([]), 1)
+
+
+@pytest.mark.parametrize("times, message", [
+    ([-1.0, 0.0, 1.0], r"^t must be times >= 0 \(conditions \(a\)-\(d\) are for t >= 0\), "
+                       r"got t\[0\]=-1\.0"),
+    ([[0.0, 1.0]], r"^t must be a 1-D array of times, got an array of shape \(1, 2\)"),
+])
+def test_14_check_conditions_refuses_bad_time_grids(times, message):
+    with pytest.raises(ValueError, match=message):
+        cb.check_conditions(PHI, times)
+
+
+@pytest.mark.parametrize("seed, error, message", [
+    ("x", TypeError, r"^seed must be None or an integer >= 0, got seed='x'"),
+    (-1, ValueError, r"^seed must be None or an integer >= 0, got seed=-1"),
+    (1.5, TypeError, r"^seed must be None or an integer >= 0, got seed=1\.5"),
+])
+def test_14_bad_sweep_seed(seed, error, message):
+    with pytest.raises(error, match=message):
+        sweep(helpers.build_case, {"K": (0.1, 2.0)}, 1.0, n=2, seed=seed, progress=False)
+
+
+def test_14_sector_plant_names_the_sector():
+    with pytest.raises(ValueError, match=r"^sector must be > 0 \(the constant C of the sector "
+                                         r"bound \(5_1\)\), got sector=0\.0"):
+        cb.sector_plant(A, B, L, G=[[1.0]], nonlinearity=lambda x, t: np.sin(x), sector=0)
+
+
+def test_14_transform_block_with_a_wrong_input_size():
+    block = cb.transform_system(PHI)
+    with pytest.raises(ValueError, match=r"^the transform block reads y of 1 channel\(s\), got "
+                                         r"2 values \[0\.1, 0\.2\] at t=0\.0"):
+        block.output(0.0, [], [0.1, 0.2])
+    with pytest.raises(ValueError, match=r"^the transform block reads y of 1 channel\(s\), got "
+                                         r"0 values \[\] at t=0\.0"):
+        block.output(0.0, [], [])
