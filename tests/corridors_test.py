@@ -218,9 +218,11 @@ def test_user_callable_gets_a_finite_difference_derivative():
 
 
 def test_user_derivatives_are_used():
-    corridor = cb.Corridor(lambda t: -1 - t, lambda t: 2 + t, dlower=lambda t: -1 + 0 * t, dupper=lambda t: 7.0)
+    corridor = cb.Corridor(lambda t: -1 - t, lambda t: 2 + t, dlower=lambda t: -1 + 0 * t, dupper=lambda t: 1.0)
     np.testing.assert_array_equal(corridor.dlower(T), -np.ones((1, T.size)))
-    np.testing.assert_array_equal(corridor.dupper(T), 7 * np.ones((1, T.size)))  # as given, not checked
+    np.testing.assert_array_equal(corridor.dupper(T), np.ones((1, T.size)))
+    with pytest.raises(ValueError, match=r"^dupper disagrees with upper in channel 0 at t=0\.0: dupper = 7\.0"):
+        cb.Corridor(lambda t: -1 - t, lambda t: 2 + t, dupper=lambda t: 7.0)  # issue 20, item 1
 
 
 def test_non_vectorized_and_vector_valued_callables():
@@ -319,16 +321,14 @@ def test_wrongly_shaped_bounds():
     with pytest.raises(ValueError, match=r"^a constant upper must be a scalar or a vector, "
                                          r"got shape \(2, 2\)"):
         cb.Corridor(0.0, np.ones((2, 2)))
-    corridor = cb.Corridor(lambda t: 0 * t, 1.0, dlower=lambda t: np.ones(3))
     with pytest.raises(ValueError, match=r"^dlower\(t\) must return a number or a vector of 1 entries, "
                                          r"got an array of shape \(3,\) at t=0\.0"):
-        corridor.dlower(T)
+        cb.Corridor(lambda t: 0 * t, 1.0, dlower=lambda t: np.ones(3))  # checked when built
 
 
 def test_failing_user_bound_is_reported():
-    corridor = cb.Corridor(lambda t: -1.0, 1.0, dlower=lambda t: 1 / 0)
     with pytest.raises(ValueError, match=r"^dlower\(t\) raised ZeroDivisionError"):
-        corridor.dlower(0.0)
+        cb.Corridor(lambda t: -1.0, 1.0, dlower=lambda t: 1 / 0)  # checked when built
 
 
 def test_mismatched_channel_counts():

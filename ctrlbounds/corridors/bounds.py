@@ -264,6 +264,25 @@ class Bound(abc.ABC):
         """
         return self, None
 
+    def declared_parts(self):
+        """The parts of this bound whose derivative is the user's.
+
+        A derivative the user wrote (a :class:`FunctionBound`'s
+        `derivative`, ``Corridor(dlower=, dupper=)``, a user subclass of
+        :class:`Bound`) may disagree with the values;
+        :class:`~ctrlbounds.Corridor` checks these parts against the
+        central difference of their values
+        (:func:`~ctrlbounds.corridors.checks.check_derivative`).  The
+        library's shapes and composites carry exact derivatives and
+        return only their user parts.
+
+        Returns
+        -------
+        tuple of Bound
+            ``(self,)`` for a user subclass (the default).
+        """
+        return (self,)
+
     def __call__(self, t):
         return self.value(t)
 
@@ -300,6 +319,9 @@ class Constant(Bound):
         self.c = c
         self.size = c.size
 
+    def declared_parts(self):
+        return ()
+
     def value(self, t):
         t = _as_time(t)
         return np.broadcast_to(self.c.reshape((-1,) + (1,) * t.ndim), (self.size,) + t.shape).copy()
@@ -334,8 +356,10 @@ class FunctionBound(Bound):
         ``h = eps**(1/3) * max(1, |t|)`` (error ``h**2 |g'''| / 6``: about
         ``1e-10`` relative for smooth ``g`` near ``t = 0``, growing like
         ``t**2``), one-sided within ``h`` of a kink; `func` must then also
-        be defined slightly before ``t = 0``.  A given derivative is used as
-        given (:func:`ctrlbounds.reference_corridor` checks it).
+        be defined slightly before ``t = 0``.  A given derivative is
+        checked against that difference by the :class:`~ctrlbounds.Corridor`
+        that uses the bound, when it is built and on every run's output
+        times (:func:`~ctrlbounds.corridors.checks.check_derivative`).
     size : int, optional
         Number of channels; found by evaluating ``func(0.0)`` if omitted.
     name : str
@@ -381,6 +405,9 @@ class FunctionBound(Bound):
                 )
             size = first.shape[0]
         self.size = int(size)
+
+    def declared_parts(self):
+        return () if self.dfunc is None else (self,)
 
     def _call(self, func, t, label=None):
         label = self.name if label is None else label
@@ -538,6 +565,9 @@ class Interpolated(Bound):
         self.kinks = frozen_array(times[np.any(np.diff(self.slopes, axis=1) != 0, axis=0)])
         self.size = values.shape[0]
 
+    def declared_parts(self):
+        return ()
+
     def jet(self, t):
         t = _as_time(t)
         k = np.searchsorted(self.anchor_times[1:], t, side="right")
@@ -587,6 +617,9 @@ class Stacked(Bound):
         if not self.parts:
             raise ValueError("a stacked bound needs at least one channel")
         self.size = sum(p.size for p in self.parts)
+
+    def declared_parts(self):
+        return tuple(q for p in self.parts for q in p.declared_parts())
 
     def value(self, t):
         return np.concatenate([p.value(t) for p in self.parts], axis=0)
@@ -651,6 +684,9 @@ class Sum(Bound):
     def __init__(self, *terms):
         self.terms = terms
         self.size = _common_size(*terms)
+
+    def declared_parts(self):
+        return tuple(q for term in self.terms for q in term.declared_parts())
 
     def _add(self, method, t):
         total = 0.0
@@ -724,6 +760,9 @@ class Scaled(Bound):
         self.bound = bound
         self.factor = as_finite_scalar("factor", factor)
         self.size = bound.size
+
+    def declared_parts(self):
+        return self.bound.declared_parts()
 
     def value(self, t):
         return self.factor * self.bound.value(t)
@@ -824,6 +863,10 @@ class Piecewise(Bound):
         for j, tb in enumerate(self.breaks):
             self._check_join(j, tb, rtol)
 
+    def declared_parts(self):
+        # checked whole: a piece need not be defined outside its interval
+        return (self,) if any(p.declared_parts() for p in self.pieces) else ()
+
     def _declared_kinks(self, kinks):
         if kinks is None or kinks is False:
             return _NO_BREAKPOINTS
@@ -897,6 +940,9 @@ class SignSwitched(Bound):
         self.c_neg = as_finite_scalar("c_neg", c_neg)
         self.size = g.size
 
+    def declared_parts(self):
+        return self.g.declared_parts()
+
     def jet(self, t):
         g, dg = self.g.jet(t)
         factor = np.where(g > 0, self.c_pos, self.c_neg)
@@ -968,6 +1014,9 @@ def as_bound(value, derivative=None, *, name="bound"):
         ) from exc
     if arr.ndim > 1:
         raise ValueError(f"a constant {name} must be a scalar or a vector, got shape {arr.shape}")
+    if arr.size == 0:
+        raise ValueError(f"{name} must have at least one channel, got an empty array {name}=[]; "
+                         "give a number or one value per output channel")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {name}={arr.tolist()!r}")
     return Constant(arr)

@@ -14,6 +14,10 @@ check times, a bound that
 A kink (continuous, not C1) is allowed where the bound declares it in
 ``breakpoints``; anywhere else a kink is caught only if a check time falls
 within a difference step of it.
+
+:func:`check_derivative` is the third check alone: :class:`~ctrlbounds.Corridor`
+runs it on the user's derivatives when it is built and on every run's
+output times.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import numpy as np
 
 from .bounds import FD_STEP, central_difference, nearest_kink
 
-__all__ = ["check_bound", "DERIVATIVE_RTOL"]
+__all__ = ["check_bound", "check_derivative", "DERIVATIVE_RTOL"]
 
 _EPS = np.finfo(float).eps
 
@@ -81,14 +85,60 @@ def check_bound(bound, times, *, name, derivative_name=None, fix=""):
     ValueError: r jumps in channel 0 at t=1.0: by 1 (from 0 to 1); r must be continuous ...
     """
     times = np.unique(times)
-    margin = 4.0 * FD_STEP * max(1.0, float(np.max(np.abs(times))))
-    kinks = np.asarray(bound.breakpoints(times[0] - margin, times[-1] + margin))
+    kinks = _kinks_near(bound, times)
     grid = np.union1d(times, kinks[(kinks > times[0]) & (kinks < times[-1])])
     values = bound.value(grid)
     _check_finite(values, grid, name)
     scale = _channel_scale(values)
     _check_continuous(bound, grid, values, scale, name, kinks)
     _check_derivative(bound, times, kinks, scale, name, derivative_name, fix)
+
+
+def check_derivative(bound, times, *, name, derivative_name, fix=""):
+    """Refuse a declared derivative that disagrees with the values.
+
+    The derivative check of :func:`check_bound` alone (no continuity
+    check): the bound's derivative must be finite and agree with the
+    central difference of its values on `times`, away from its declared
+    kinks, to ``DERIVATIVE_RTOL`` of the channel's largest slope plus the
+    difference's rounding.
+
+    Parameters
+    ----------
+    bound : Bound
+        The bound to check.
+    times : ndarray, shape (M,)
+        Finite check times.
+    name, derivative_name : str
+        How the messages call the bound and its derivative.
+    fix : str
+        What the message suggests.
+
+    Raises
+    ------
+    ValueError
+        As :func:`check_bound`'s derivative check.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrlbounds.corridors.bounds import FunctionBound
+    >>> g = FunctionBound(np.sin, lambda t: 1.01 * np.cos(t))
+    >>> check_derivative(g, np.linspace(0, 1, 3), name="g", derivative_name="dg")
+    Traceback (most recent call last):
+    ...
+    ValueError: dg disagrees with g in channel 0 at t=0.0: dg = 1.01 but the central ...
+    """
+    times = np.unique(times)
+    kinks = _kinks_near(bound, times)
+    scale = _channel_scale(bound.value(times))
+    _check_derivative(bound, times, kinks, scale, name, derivative_name, fix)
+
+
+def _kinks_near(bound, times):
+    """The bound's kinks in and a few difference steps around ``[times[0], times[-1]]``."""
+    margin = 4.0 * FD_STEP * max(1.0, float(np.max(np.abs(times))))
+    return np.asarray(bound.breakpoints(times[0] - margin, times[-1] + margin))
 
 
 def _channel_scale(values):
@@ -179,7 +229,8 @@ def _check_derivative(bound, times, kinks, scale, name, derivative_name, fix):
     bad = ~np.isfinite(slope)
     if np.any(bad):
         i, k = np.argwhere(bad)[0]
-        raise ValueError(f"the derivative of {name} is not finite in channel {i} at "
+        what = f"the derivative of {name}" if derivative_name is None else derivative_name
+        raise ValueError(f"{what} is not finite in channel {i} at "
                          f"t={float(times[k])!r}: {float(slope[i, k])!r}")
     if derivative_name is None:
         return

@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import frozen_array
-from .bounds import _union, as_bound
+from .bounds import FunctionBound, _union, as_bound
+from .checks import check_derivative
 
 __all__ = ["Corridor", "as_check_times"]
 
@@ -81,6 +82,25 @@ def _shared_jet(jet, size, low, high, v):
     return bounds
 
 
+_FIX = ("correct the derivative, declare the kink there (FunctionBound(..., kinks=[...]) or "
+        "a Bound's breakpoints()), or omit the derivative to use the central difference")
+
+
+def _declared_derivatives(bound, side):
+    """``(part, name, derivative name)`` of the parts of `bound` with the user's derivative."""
+    entries = []
+    for part in bound.declared_parts():
+        label = getattr(part, "name", None) if isinstance(part, FunctionBound) else None
+        if label is not None and (label == side or label.startswith(side + "[")):
+            entries.append((part, label, f"d{label}"))       # from Corridor(dlower=, dupper=)
+        elif part is bound:
+            entries.append((part, side, f"the derivative of {side}"))
+        else:
+            label = label if label not in (None, "bound") else type(part).__name__
+            entries.append((part, f"{label} in {side}", f"the derivative of {label} in {side}"))
+    return tuple(entries)
+
+
 class Corridor:
     """Time-varying box ``lower_i < y_i < upper_i``, eq. (2_20).
 
@@ -96,6 +116,11 @@ class Corridor:
     dlower, dupper : callable or list of callables, optional
         Time derivatives of user callables.  Without them a central finite
         difference is used (see :class:`~ctrlbounds.corridors.bounds.FunctionBound`).
+        Every derivative the user gives (these, a ``FunctionBound``'s, a
+        user :class:`~ctrlbounds.Bound`'s) is checked against the central
+        difference of the values, as :func:`~ctrlbounds.reference_corridor`
+        checks ``dreference``: by :meth:`check`, so on `check_times` and on
+        the output times of every run.
     check_times : array_like, optional
         Non-empty, finite 1-D array of times at which :meth:`check` runs
         when the corridor is built (default ``linspace(0, 50, 5001)``).
@@ -111,8 +136,9 @@ class Corridor:
         If a bound is not a number, vector, callable or Bound, or an
         unknown keyword is given.
     ValueError
-        If the channel counts differ, `check_times` is empty, not 1-D or
-        not finite, or :meth:`check` fails on `check_times`.
+        If the channel counts differ, a bound is an empty array,
+        `check_times` is empty, not 1-D or not finite, or :meth:`check`
+        fails on `check_times`.
 
     Notes
     -----
@@ -139,6 +165,9 @@ class Corridor:
                 "give both bounds the same number of channels"
             )
         self.v = max(sizes)
+        lower = _declared_derivatives(self._lower, "lower")
+        self._declared = lower + tuple(entry for entry in _declared_derivatives(self._upper, "upper")
+                                       if all(entry[0] is not seen for seen, _, _ in lower))
         try:
             self.check(times)
         except ValueError as exc:
@@ -330,6 +359,8 @@ class Corridor:
             k = int(np.argmax(bad))
             raise ValueError(f"times must be finite, got {float(t[k])!r} at index {k}")
         lo, up = self.lower(t), self.upper(t)
+        for part, name, derivative_name in self._declared:
+            check_derivative(part, t, name=name, derivative_name=derivative_name, fix=_FIX)
         for name, values in (("lower", lo), ("upper", up)):
             bad = ~np.isfinite(values)
             if np.any(bad):

@@ -44,6 +44,9 @@ class _ExpDecay(Bound):
     def __init__(self, amplitude, rate, offset):
         self.a, self.k, self.c = amplitude, rate, offset
 
+    def declared_parts(self):
+        return ()
+
     def value(self, t):
         t = np.asarray(t, dtype=float)
         return (self.a * np.exp(-self.k * t) + self.c)[np.newaxis]
@@ -74,6 +77,9 @@ class _ExpDecay(Bound):
 class _Sinusoid(Bound):
     def __init__(self, amplitude, frequency, offset, cos):
         self.a, self.w, self.c, self.cos = amplitude, frequency, offset, cos
+
+    def declared_parts(self):
+        return ()
 
     def value(self, t):
         t = np.asarray(t, dtype=float)
