@@ -102,7 +102,8 @@ def test_anti_windup_of_an_integrating_controller():
     xis, excess = {}, {}
     for scheme in (None, "conditional", "back-calculation"):
         clsys = cb.closed_loop(linear_integrator(), PHI, _pi(), u_limits=(-1.0, 1.0),
-                               anti_windup=scheme, tracking_time=0.1 if scheme else None)
+                               anti_windup=scheme,
+                               tracking_time=0.1 if scheme == "back-calculation" else None)
         resp = cb.simulate(clsys, np.linspace(0, 3, 301), x0=[19.75], f=1.5, on_exit="return")
         sat = resp.saturated[0]
         assert sat.any()

@@ -49,12 +49,24 @@ __all__ = ["InputLimits", "input_limits", "ANTI_WINDUP", "measurement"]
 ANTI_WINDUP = (None, "conditional", "back-calculation")
 
 
+#: The infinite value that leaves each side open.
+_OPEN = {"u_min": -np.inf, "u_max": np.inf}
+
+
+def _inverted_infinities(u_limits):
+    """What of `u_limits` is an infinity on the wrong side (``u_min=inf``, ``u_max=-inf``)."""
+    wrong = [f"{name}={value!r}" for name, value in zip(_OPEN, u_limits)
+             if isinstance(value, numbers.Real) and not isinstance(value, bool)
+             and np.isinf(value) and value != _OPEN[name]]
+    return " and ".join(wrong)
+
+
 def _side(value, m, name):
-    """A bound of size `m` (or None for an infinite side)."""
+    """A bound of size `m` (or None for an open side: None, or its own infinity)."""
     if value is None:
         return None
     if isinstance(value, numbers.Real) and not isinstance(value, bool) and np.isinf(value):
-        return None
+        return None  # the side's own infinity (the other was refused by input_limits)
     bound = value if isinstance(value, Bound) else as_bound(value, name=name)
     if bound.size not in (1, m):
         raise ValueError(
@@ -149,7 +161,8 @@ class InputLimits:
         return clip
 
 
-def input_limits(u_limits, m, *, anti_windup=None, tracking_time=None, times=None):
+def input_limits(u_limits, m, *, anti_windup=None, tracking_time=None, times=None,
+                 states=None):
     """Read ``u_limits=(u_min, u_max)`` of :func:`~ctrlbounds.closed_loop` for `m` inputs.
 
     Parameters
@@ -157,17 +170,33 @@ def input_limits(u_limits, m, *, anti_windup=None, tracking_time=None, times=Non
     u_limits : None or (u_min, u_max)
         Each side None (unlimited), a number (every input), a vector of
         length `m`, a callable ``g(t)`` or a :class:`~ctrlbounds.Bound`.
+        ``u_min = -inf`` and ``u_max = inf`` also leave a side open;
+        ``u_min = inf`` or ``u_max = -inf`` admit no input and are refused.
     m : int
     anti_windup : {None, "conditional", "back-calculation"}
+        Needs `u_limits` and a controller with states.
     tracking_time : float, optional
-        ``T_t > 0``, required for ``"back-calculation"``.
+        ``T_t > 0``, required for ``"back-calculation"`` and refused with
+        any other scheme (it would do nothing).
     times : array_like, optional
         Times at which ``u_min < u_max`` is checked (default ``[0]``; the
         simulator checks its output times again).
+    states : int, optional
+        Number of the controller's states: anti-windup is refused for a
+        static controller (0); None does not check.
 
     Returns
     -------
     InputLimits or None
+
+    Raises
+    ------
+    ValueError
+        If `anti_windup` is unknown, given without `u_limits` or for a
+        static controller; `tracking_time` is missing or not positive for
+        ``"back-calculation"``, or given with another scheme; `u_limits`
+        is not a pair, a side has the wrong size, or ``u_min < u_max``
+        fails (also for ``u_min = inf`` or ``u_max = -inf``).
 
     Examples
     --------
@@ -183,10 +212,28 @@ def input_limits(u_limits, m, *, anti_windup=None, tracking_time=None, times=Non
             raise ValueError(
                 f"anti_windup='back-calculation' needs a tracking time tracking_time > 0 "
                 f"(seconds), got tracking_time={tracking_time!r}")
+    elif tracking_time is not None:
+        raise ValueError(
+            f"tracking_time={tracking_time!r} is used only by anti_windup='back-calculation', "
+            f"got anti_windup={anti_windup!r}: drop tracking_time or choose back-calculation")
+    if anti_windup is not None and u_limits is None:
+        raise ValueError(
+            f"anti_windup={anti_windup!r} acts only on input limits, but u_limits is None: "
+            "pass u_limits=(u_min, u_max) or drop anti_windup")
+    if anti_windup is not None and states == 0:
+        raise ValueError(
+            f"anti_windup={anti_windup!r} needs a controller with states (it corrects their "
+            "derivative); this controller is static: drop anti_windup (the saturation alone "
+            "acts on a static law)")
     if u_limits is None:
         return None
     if not isinstance(u_limits, (tuple, list)) or len(u_limits) != 2:
         raise ValueError(f"u_limits must be a pair (u_min, u_max), got {u_limits!r}")
+    wrong = _inverted_infinities(u_limits)
+    if wrong:
+        raise ValueError(
+            f"u_limits must have u_min < u_max: {wrong} admits no input (None, or -inf for "
+            "u_min and inf for u_max, means unlimited)")
     limits = InputLimits(m, _side(u_limits[0], m, "u_min"), _side(u_limits[1], m, "u_max"),
                          anti_windup, None if tracking_time is None else float(tracking_time))
     limits.check(np.array([0.0]) if times is None else times)

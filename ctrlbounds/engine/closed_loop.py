@@ -219,7 +219,7 @@ def closed_loop(plant, phi, ctrl, *, name=None, output=None, u_limits=None,
         law.check_sizes(model.n, model.m, model.v)
     ctrl_dyn = controller_dynamics(ctrl, plant_dyn, discrete=discrete)
     limits = input_limits(u_limits, plant_dyn.m, anti_windup=anti_windup,
-                          tracking_time=tracking_time)
+                          tracking_time=tracking_time, states=ctrl_dyn.q)
     plant_sys, ctrl_sys = plant_dyn.system, ctrl_dyn.system
     wired = _stand_in(ctrl_sys) if discrete else ctrl_sys
     names = [plant_sys.name, ctrl_sys.name, "transform"]
