@@ -110,6 +110,26 @@ def _law_of(ctrl):
     return None, "the controller is known only by its functions (no LinearLaw)"
 
 
+def _bound_vector(name, value, size, what, per):
+    """`value` as ``size`` finite bounds ``>= 0`` (a number is broadcast)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number or one per {per} ({size}), got {value!r}") \
+            from None
+    if arr.ndim > 1 or arr.size not in (1, size):
+        raise ValueError(f"{name} must be a number or one per {per} ({size}), got "
+                         f"{arr.size} values of shape {arr.shape}")
+    arr = np.broadcast_to(arr.reshape(-1), (size,))
+    for k, entry in enumerate(arr):
+        if not np.isfinite(entry):
+            raise ValueError(f"{name} must be finite, got {name}[{k}]={float(entry)!r}")
+        if entry < 0:
+            raise ValueError(f"{name} must be >= 0 (a bound on {what}), got "
+                             f"{name}[{k}]={float(entry)!r}")
+    return arr
+
+
 def certified_input_bound(ctrl, phi, T, *, eps_bound, x_bound=None):
     """Bound on ``|u|`` implied by a certified ``|eps| <= N``.
 
@@ -133,6 +153,14 @@ def certified_input_bound(ctrl, phi, T, *, eps_bound, x_bound=None):
     -------
     InputBound
 
+    Raises
+    ------
+    TypeError
+        If `eps_bound` or `x_bound` is not numbers.
+    ValueError
+        If `eps_bound` or a needed `x_bound` is negative, not finite, or
+        has neither one entry nor one per channel (eps) or state (x).
+
     Examples
     --------
     Theorem 3's law ``u = K1 y + gamma K2 eps`` on a corridor ``(-1, 2)``
@@ -152,7 +180,7 @@ def certified_input_bound(ctrl, phi, T, *, eps_bound, x_bound=None):
             "no certificate bounds eps: for Theorems 2 and 4 use cb.lmi.theorem2_eps_bound "
             "(Theorem 4's phi of (6_60) needs n - 1 bounded derivatives of f, which a held "
             "noise does not have, ERRATA.md 17), for Theorem 3 a certified sub-corridor"))
-    N = np.broadcast_to(np.asarray(eps_bound, dtype=float), (law.De.shape[1],))
+    N = _bound_vector("eps_bound", eps_bound, law.De.shape[1], "|eps|", "eps channel")
     if law.Dx is not None and np.any(law.Dx) and x_bound is None:
         return InputBound(None, False, (), (
             "the law reads the plant state x (Dx != 0, e.g. Theorem 2's (2_6)): a certificate "
@@ -170,7 +198,7 @@ def certified_input_bound(ctrl, phi, T, *, eps_bound, x_bound=None):
         total = total + np.abs(law.Dy) @ Y
         terms.append(f"y part: |Dy| x Y, Y = {np.round(Y, 6).tolist()}")
     if law.Dx is not None and np.any(law.Dx):
-        X = np.broadcast_to(np.asarray(x_bound, dtype=float), (law.Dx.shape[1],))
+        X = _bound_vector("x_bound", x_bound, law.Dx.shape[1], "|x_j|", "plant state")
         total = total + np.abs(law.Dx) @ X
         terms.append(f"x part: |Dx| x x_bound {X.tolist()}")
     return InputBound(tuple(float(v) for v in total), True, tuple(terms), "")
