@@ -209,3 +209,11 @@ class CorridorExit(ValueError):
         self.t, self.channel, self.value = t, channel, value
         self.lower, self.upper = lower, upper
         self.response = response
+
+    def __reduce__(self):
+        # rebuilt from its fields (the message is derived from them), notes included, so
+        # that it survives pickle and deepcopy: a process pool returns it to the caller
+        state = {key: value for key, value in self.__dict__.items()
+                 if key not in ("t", "channel", "value", "lower", "upper", "response")}
+        return (type(self), (self.t, self.channel, self.value, self.lower, self.upper,
+                             self.response), state or None)

@@ -175,6 +175,17 @@ class SweepResult:
         object.__setattr__(self, "index", _readonly(index))
         object.__setattr__(self, "n_requested", requested)
 
+    def __getstate__(self):
+        # a mappingproxy cannot be pickled: the params travel as a dict
+        return {**self.__dict__, "params": dict(self.params)}
+
+    def __setstate__(self, state):
+        state = {key: _readonly(value) if isinstance(value, np.ndarray) else value
+                 for key, value in state.items()}
+        state["params"] = types.MappingProxyType(
+            {name: _readonly(values) for name, values in state["params"].items()})
+        self.__dict__.update(state)  # frozen: not through __setattr__
+
     def __len__(self):
         return self.status.size
 
