@@ -61,7 +61,7 @@ def test_hold_one_dimensional_values_and_single_sample():
 
 
 def test_hold_before_first_time_raises(hold):
-    match = r"^t=-0\.5 is before the first hold time times\[0\]=0\.0"
+    match = r"^f is not defined at t=-0\.5, before its first hold time times\[0\]=0\.0; start"
     with pytest.raises(ValueError, match=match):
         hold(-0.5)
 
@@ -239,8 +239,9 @@ def test_map_signal_explicit_size_and_bad_base():
     d = PiecewiseConstant([1.0, 2.0], [0.0, 1.0])  # undefined at t = 0
     s = MapSignal(lambda t, b: np.vstack([b[0], -b[0]]), d, size=2, t0=1.0)
     np.testing.assert_array_equal(s(1.5), [0.0, -0.0])
-    match = (r"^the base of f is not defined at t0=0\.0 \(t=0\.0 is before the first hold "
-             r"time times\[0\]=1\.0\); pass t0=, a time where it is \(the start time\)$")
+    match = (r"^the base of f is not defined at t0=0\.0 \(f is not defined at t=0\.0, before "
+             r"its first hold time times\[0\]=1\.0; .*\); pass t0=, a time where it is \(the "
+             r"start time\)$")
     with pytest.raises(ValueError, match=match):
         MapSignal(lambda t, b: b, d, size=1)
     with pytest.raises(TypeError, match="^base must be a Signal"):

@@ -64,6 +64,7 @@ array([1.  , 1.01, 1.1 ])
 from __future__ import annotations
 
 import abc
+import copy
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -196,6 +197,17 @@ def _where(times):
     return f"on {times.size} times in [{float(times.min())!r}, {float(times.max())!r}]"
 
 
+#: How a note calls the signals that :func:`ctrlbounds.simulate` names.
+_ROLES = {"f": "the disturbance f",
+          "measurement_noise": "the measurement noise (measurement_noise)"}
+
+
+def _note(exc, name, where):
+    """Add to a user's exception which signal raised it and when (once: sums nest)."""
+    if not any(note.startswith("raised by ") for note in getattr(exc, "__notes__", ())):
+        exc.add_note(f"raised by {_ROLES.get(name, f'the signal {name!r}')} {where}")
+
+
 def _shaped(name, out, times, size, point):
     """`out` as ``(size, M)``; ``ValueError`` naming both shapes otherwise."""
     m = times.size
@@ -268,7 +280,9 @@ def _checked(name, size, point):
     when ``size == 1``) costs a few attribute look-ups and one sum: a
     non-finite entry makes the sum non-finite (a finite sum that overflows
     is sorted out by the slow path).  Everything else goes through
-    :func:`_values`, which converts or raises ``ValueError``.
+    :func:`_values`, which converts or raises ``ValueError``.  An
+    exception of `point` keeps its type and gets a note naming the signal
+    and the time.
     """
     shape = (size,)
     ndarray, float64, array, isfinite = np.ndarray, np.float64, np.array, math.isfinite
@@ -276,9 +290,16 @@ def _checked(name, size, point):
     def slow(t, v):
         return _values(name, v, array([float(t)]), size, point=True)[:, 0]
 
+    def failed(exc, t):
+        _note(exc, name, f"at t={float(t)!r}")
+
     if size != 1:
         def at(t):
-            v = point(t)
+            try:
+                v = point(t)
+            except Exception as exc:
+                failed(exc, t)
+                raise
             if (v.__class__ is ndarray and v.dtype is _F64 and v.shape == shape
                     and isfinite(sum(v.tolist()))):
                 return v
@@ -287,7 +308,11 @@ def _checked(name, size, point):
         return at
 
     def at(t):  # one channel: a float is fine too
-        v = point(t)
+        try:
+            v = point(t)
+        except Exception as exc:
+            failed(exc, t)
+            raise
         cls = v.__class__
         if cls is ndarray:
             if v.dtype is _F64 and v.shape == shape and isfinite(v.item()):
@@ -372,12 +397,21 @@ def _inferred_size(name, raw, t0):
 
 
 def _sample(name, func, extra, times, size, scalar_time, vectorized):
-    """A user callable on a time array: in one call, or pointwise."""
+    """A user callable on a time array: in one call, or pointwise (failures noted)."""
     if vectorized:
-        return _values(name, func(times, *extra), times, size, point=False)
+        try:
+            raw = func(times, *extra)
+        except Exception as exc:
+            _note(exc, name, _where(times))
+            raise
+        return _values(name, raw, times, size, point=False)
     out = np.empty((size, times.size))
     for k in range(times.size):
-        raw = _call_at(func, scalar_time, times, extra, k)
+        try:
+            raw = _call_at(func, scalar_time, times, extra, k)
+        except Exception as exc:
+            _note(exc, name, _where(times[k:k + 1]))
+            raise
         out[:, k] = _values(name, raw, times[k:k + 1], size, point=True)[:, 0]
     return out
 
@@ -483,6 +517,40 @@ class Signal(abc.ABC):
     def _constant_on(self, t0, t1):
         """The value if the signal is constant on ``(t0, t1)`` (a held one), else None."""
         return None
+
+    def named(self, name):
+        """The same signal, called `name` in its error messages.
+
+        :func:`~ctrlbounds.simulate` names a measurement noise
+        ``"measurement_noise"`` this way (a disturbance is ``"f"``, the
+        default), so that a failure says which signal failed.  The parts of
+        a sum and the base of a map are renamed too.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        Signal
+            A shallow copy; `self` is unchanged.
+
+        Examples
+        --------
+        >>> noise = cb.FunctionSignal(lambda t: 0.01 * np.sin(50 * t))
+        >>> noise.name, noise.named("measurement_noise").name
+        ('f', 'measurement_noise')
+        """
+        name = _check_name(name)
+        renamed = copy.copy(self)
+        object.__setattr__(renamed, "name", name)  # frozen dataclasses: not through setattr
+        for key in ("parts", "base"):
+            inner = getattr(self, key, None)
+            if isinstance(inner, Signal):
+                object.__setattr__(renamed, key, inner.named(name))
+            elif isinstance(inner, tuple):
+                object.__setattr__(renamed, key, tuple(part.named(name) for part in inner))
+        return renamed
 
     def __add__(self, other):
         if not isinstance(other, Signal):
@@ -608,7 +676,10 @@ class PiecewiseConstant(Signal):
         start = float(self.times[0])
         if np.any(times < start):
             early = float(times[np.argmax(times < start)])
-            raise ValueError(f"t={early!r} is before the first hold time times[0]={start!r}")
+            raise ValueError(
+                f"{self.name} is not defined at t={early!r}, before its first hold time "
+                f"times[0]={start!r}; start the held signal at or before the run "
+                "(band_limited_white_noise(..., t_start=T[0]), PiecewiseConstant times[0] <= T[0])")
         k = np.searchsorted(self.times, times, side="right") - 1
         return self.values[:, k]
 
@@ -1104,8 +1175,9 @@ def as_signal(f, size, *, t0=0.0):
         If `f` is of none of these kinds, or a callable `f` cannot be
         evaluated at `t0` or returns complex or non-numeric values there.
     ValueError
-        If the size of `f` is not `size`, or a callable `f` returns the
-        wrong shape or a non-finite value at `t0`.
+        If the size of `f` is not `size`, a callable `f` returns the
+        wrong shape or a non-finite value at `t0`, or a :class:`Signal`
+        `f` is not defined at `t0`.
 
     Examples
     --------
@@ -1123,6 +1195,8 @@ def as_signal(f, size, *, t0=0.0):
         return ConstantSignal(np.zeros(size))
     if isinstance(f, Signal):
         signal = f
+        if signal.size == size:
+            signal(t0)  # evaluated once: a signal not defined at the start fails here, named
     elif callable(f):
         signal = FunctionSignal(f, size, t0=t0)
     elif isinstance(f, (numbers.Number, np.ndarray, list, tuple)) and not isinstance(f, bool):

@@ -96,6 +96,7 @@ def measurement_signal(noise, v, t0):
     if noise.size != v:
         raise ValueError(f"measurement_noise must have size {v} (one channel per output y), "
                          f"got a signal of size {noise.size}")
+    noise = noise.named("measurement_noise")  # its messages say which signal failed
     noise(float(t0))  # evaluated once: a bad signal fails here, named
     return noise
 
