@@ -10,6 +10,7 @@ import copy
 import json
 import math
 import pickle
+import re
 import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
@@ -299,3 +300,60 @@ def test_14_transform_block_with_a_wrong_input_size():
     with pytest.raises(ValueError, match=r"^the transform block reads y of 1 channel\(s\), got "
                                          r"0 values \[\] at t=0\.0"):
         block.output(0.0, [], [])
+
+
+def _held_loop():
+    return cb.closed_loop(drift_plant(), PHI, cb.state_feedback(A, B, L, K=2.0))
+
+
+@pytest.mark.parametrize("role", ["f", "measurement_noise"])
+def test_14_held_noise_that_starts_after_the_run_is_named(role):
+    noise = cb.band_limited_white_noise(0.1, 0.01, 2.0, t_start=0.0005, seed=1)
+    with pytest.raises(ValueError, match=rf"^{role} is not defined at t=0\.0, before its first "
+                                         r"hold time times\[0\]=0\.0005; start the held signal "
+                                         r"at or before the run"):
+        cb.simulate(_held_loop(), 1.0, x0=[0.0], **{role: noise})
+
+
+# -- 12. a disturbance or a noise that fails mid-run -------------------------------------------
+class Boom(RuntimeError):
+    pass
+
+
+def _raises_after(t_fail):
+    def signal(t):
+        if np.any(np.asarray(t) >= t_fail):
+            raise Boom("sensor unplugged")
+        return 0.0 * np.asarray(t, dtype=float)
+    return signal
+
+
+@pytest.mark.parametrize("role, described", [
+    ("f", "the disturbance f"), ("measurement_noise", r"the measurement noise \(measurement_noise\)")])
+def test_12_a_signal_that_raises_mid_run_is_named_with_the_time(role, described):
+    signal = cb.FunctionSignal(_raises_after(0.4))
+    with pytest.raises(Boom) as info:
+        cb.simulate(_held_loop(), 1.0, x0=[0.0], **{role: signal})
+    assert str(info.value) == "sensor unplugged"                  # the user's exception, as it was
+    notes = getattr(info.value, "__notes__", [])
+    assert len(notes) == 1, notes
+    found = re.match(rf"^raised by {described} at t=([0-9.e+-]+)$", notes[0])
+    assert found, notes
+    assert 0.4 <= float(found.group(1)) <= 1.0                   # the first call at t >= 0.4
+
+
+def test_12_a_noise_that_returns_nan_is_called_the_noise():
+    noise = cb.FunctionSignal(lambda t: 0.0 if t < 0.3 else float("nan"))
+    with pytest.raises(ValueError, match=r"^measurement_noise returned the non-finite value "
+                                         r"measurement_noise\[0\]=nan at t=(0\.[3-9]|1\.0)"):
+        cb.simulate(_held_loop(), 1.0, x0=[0.0], measurement_noise=noise)
+
+
+def test_12_naming_keeps_the_signal():
+    d = cb.band_limited_white_noise(0.1, 0.1, 1.0, seed=0)
+    f = cb.MapSignal(lambda t, b: np.sin(t) + b[0], d) + cb.ConstantSignal([1.0])
+    named = f.named("measurement_noise")
+    assert named.name == "measurement_noise" and f.name == "f"
+    np.testing.assert_array_equal(named(np.linspace(0, 1, 11)), f(np.linspace(0, 1, 11)))
+    np.testing.assert_array_equal(named.breakpoints(0, 1), f.breakpoints(0, 1))
+    assert all(part.name == "measurement_noise" for part in named.parts)

@@ -103,6 +103,11 @@ def transform_system(phi, *, name="transform", margin=SATURATION_MARGIN):
     measure = phi.compile_measurement(margin)
 
     def outfcn(t, x, y, params):
+        if len(y) != v:
+            raise ValueError(
+                f"the transform block reads y of {v} channel(s), got {len(y)} values "
+                f"{np.asarray(y, dtype=float).tolist()} at t={float(t)!r}; give one value per "
+                "corridor channel (inputs y[0], ..., y[v-1])")
         return measure(y, t)
 
     sys = ct.nlsys(

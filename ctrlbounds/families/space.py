@@ -255,6 +255,18 @@ def _take(values, picks):
     return values[picks]
 
 
+def _check_seed(seed):
+    """None or an integer ``>= 0`` (what ``numpy.random.default_rng`` takes as a seed)."""
+    if seed is None:
+        return None
+    message = f"seed must be None or an integer >= 0, got seed={seed!r}"
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral):
+        raise TypeError(message)
+    if seed < 0:
+        raise ValueError(message)
+    return int(seed)
+
+
 def sample_space(space, n, *, sampler="sobol", seed=0, corners=False):
     """Draw the points of a sweep.
 
@@ -273,8 +285,8 @@ def sample_space(space, n, *, sampler="sobol", seed=0, corners=False):
         points, or a full grid.  A list parameter takes each value with
         equal probability.
     seed : int or None
-        Seed of the sampler (``numpy.random.default_rng``); the same seed
-        gives the same points.
+        Seed of the sampler (``numpy.random.default_rng``), an integer
+        ``>= 0``; the same seed gives the same points (None: fresh entropy).
     corners : bool
         Also add every corner of the box (both ends of each interval, every
         value of each list) after the sampled points.
@@ -287,11 +299,15 @@ def sample_space(space, n, *, sampler="sobol", seed=0, corners=False):
 
     Raises
     ------
+    TypeError
+        For a `seed` that is not None or an integer.
     ValueError
-        For ``n < 1``, an unknown sampler, a grid that needs more points.
+        For ``n < 1``, a negative `seed`, an unknown sampler, a grid that
+        needs more points.
     """
     space = as_space(space)
     n = _check_count(n)
+    seed = _check_seed(seed)
     if sampler not in SAMPLERS:
         raise ValueError(f"unknown sampler {sampler!r}; use one of {SAMPLERS}")
     if sampler == "grid":

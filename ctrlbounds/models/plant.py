@@ -17,7 +17,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .._validation import as_matrix, as_positive
+from .._validation import as_finite_scalar, as_matrix
 
 __all__ = ["PlantModel"]
 
@@ -75,7 +75,10 @@ class PlantModel:
                 )
         elif self.nonlinearity is not None:
             raise ValueError("nonlinearity was given without its gain matrix G")
-        sector = as_positive("C", self.sector)
+        sector = as_finite_scalar("sector", self.sector)
+        if sector <= 0:
+            raise ValueError(f"sector must be > 0 (the constant C of the sector bound (5_1)), "
+                             f"got sector={sector!r}")
         for name, value in (("A", A), ("B", B), ("L", L), ("D", D), ("G", G)):
             if value is not None:
                 value.setflags(write=False)

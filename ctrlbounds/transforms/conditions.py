@@ -98,7 +98,8 @@ def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
         A transform from :func:`~ctrlbounds.eps_transform` or a user
         :class:`~ctrlbounds.transforms.base.Transform`.
     t : array_like
-        Times to check (1-D).
+        Times to check: a number or a 1-D array of times ``>= 0`` (the
+        conditions of section 3 are stated for ``t >= 0``).
     eps : array_like, optional
         Values of eps, used in every channel (default: 61 points from -30
         to 30, denser near 0).
@@ -111,6 +112,14 @@ def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
     Returns
     -------
     ConditionsReport
+
+    Raises
+    ------
+    TypeError
+        If `phi` is not a Transform or `t` is not numbers.
+    ValueError
+        If `t` is not 1-D, has a negative time, or `t` or `eps` is empty
+        or not finite.
 
     Examples
     --------
@@ -127,7 +136,7 @@ def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
     rtol = as_positive("rtol", rtol)
     if not isinstance(phi, Transform):
         raise TypeError(f"phi must be a ctrlbounds Transform, got {type(phi).__name__}")
-    t = np.asarray(t, dtype=float).reshape(-1)
+    t = _check_times(t)
     grid = _DEFAULT_EPS if eps is None else np.asarray(eps, dtype=float).reshape(-1)
     if t.size == 0 or grid.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(grid))):
         raise ValueError("t and eps must be non-empty finite grids (eps with at least 2 values)")
@@ -158,6 +167,24 @@ def check_conditions(phi, t, eps=None, *, dt_bound=1e6, rtol=1e-5):
         max_abs_dt=worst(np.max, np.abs(mesh.d_t)),
         n_points=int(mesh.E.size),
     )
+
+
+def _check_times(t):
+    """The times of :func:`check_conditions`: a 1-D array of times ``>= 0``."""
+    try:
+        times = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"t must be a 1-D array of times, got {t!r}") from None
+    times = times.reshape(1) if times.ndim == 0 else times
+    if times.ndim != 1:
+        raise ValueError(f"t must be a 1-D array of times, got an array of shape {times.shape}; "
+                         "pass e.g. np.linspace(0, t_end, 101)")
+    early = times < 0
+    if np.any(early):
+        k = int(np.argmax(early))
+        raise ValueError(f"t must be times >= 0 (conditions (a)-(d) are for t >= 0), got "
+                         f"t[{k}]={float(times[k])!r}")
+    return times
 
 
 class _Mesh:
