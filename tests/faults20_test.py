@@ -357,3 +357,22 @@ def test_12_naming_keeps_the_signal():
     np.testing.assert_array_equal(named(np.linspace(0, 1, 11)), f(np.linspace(0, 1, 11)))
     np.testing.assert_array_equal(named.breakpoints(0, 1), f.breakpoints(0, 1))
     assert all(part.name == "measurement_noise" for part in named.parts)
+
+
+# -- 11. a checkpoint chunk with a wrong-typed value -------------------------------------------
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("field, value", [("min_margin", "abc"), ("inside", "yes"),
+                                          ("exit_channel", 1.5), ("t_exit", None)])
+def test_11_a_wrong_typed_chunk_value_runs_again(tmp_path, field, value):
+    space = {"K": [0.1, 2.0]}
+    args = dict(n=2, sampler="grid", f=4.0, progress=False, checkpoint=tmp_path)
+    first = sweep(helpers.build_case, space, 1.0, **args)
+    chunk = next(tmp_path.glob("chunk-*.json"))
+    data = json.loads(chunk.read_text())
+    data["cases"][0]["outcome"][field] = value
+    chunk.write_text(json.dumps(data))                             # valid JSON, wrong type
+    with pytest.warns(UserWarning, match=rf"checkpoint file '.*{chunk.name}' is unreadable "
+                                         rf"\(outcome field {field} must be "):
+        again = sweep(helpers.build_case, space, 1.0, **args)
+    np.testing.assert_array_equal(again.min_margin, first.min_margin)
+    assert list(again.status) == list(first.status)

@@ -754,7 +754,24 @@ def _encode(entry):
     return out
 
 
+#: The JSON types of a stored outcome's fields (the others are numbers, NaN included).
+_OUTCOME_TYPES = {"inside": (bool,), "exit_channel": (int,)}
+
+
+def _checked_fields(outcome):
+    """Refuse a stored outcome whose values have the wrong type (TypeError: rerun the chunk)."""
+    for name, value in outcome.items():
+        kinds = _OUTCOME_TYPES.get(name, (int, float))
+        if (isinstance(value, bool) and bool not in kinds) or not isinstance(value, kinds):
+            raise TypeError(f"outcome field {name} must be {' or '.join(k.__name__ for k in kinds)}"
+                            f", got {value!r}")
+    return outcome
+
+
 def _decode(case):
     outcome = case["outcome"]
-    entry = (None if outcome is None else CaseOutcome(**outcome), case["error"], case["path"])
+    if not (outcome is None or isinstance(outcome, dict)):
+        raise TypeError(f"outcome must be an object or null, got {outcome!r}")
+    entry = (None if outcome is None else CaseOutcome(**_checked_fields(outcome)), case["error"],
+             case["path"])
     return entry + (case["checks"],) if "checks" in case else entry
