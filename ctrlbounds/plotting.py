@@ -212,7 +212,8 @@ def plot_tradeoff(result, *, ax=None, label=None):
     ----------
     result : SearchResult
         From :func:`~ctrlbounds.largest_sample_period` (margin against
-        ``h``) or :func:`~ctrlbounds.smallest_input_limit` (against ``U``).
+        ``h``) or :func:`~ctrlbounds.smallest_input_limit` (against ``U``,
+        or the scale of a limit shape).
     ax : matplotlib Axes, optional
     label : str, optional
         Legend label of the curve.
@@ -246,7 +247,8 @@ def plot_tradeoff(result, *, ax=None, label=None):
     if np.isfinite(result.value):
         ax.axvline(result.value, color="black", linewidth=0.8, linestyle=":")
     ax.set_xscale("log")
-    ax.set_xlabel("sampling period h [s]" if result.quantity == "h" else "input limit U")
+    ax.set_xlabel({"h": "sampling period h [s]", "U": "input limit U"}.get(
+        result.quantity, "scale of the input limits' shape"))
     ax.set_ylabel("min margin of y")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")

@@ -376,3 +376,79 @@ def test_11_a_wrong_typed_chunk_value_runs_again(tmp_path, field, value):
         again = sweep(helpers.build_case, space, 1.0, **args)
     np.testing.assert_array_equal(again.min_margin, first.min_margin)
     assert list(again.status) == list(first.status)
+
+
+# -- 10. smallest_input_limit on a loop that needs no input --------------------------------------
+@pytest.mark.timeout(30)
+def test_10_a_loop_that_needs_no_input_answers_zero():
+    started = time.perf_counter()
+    res = cb.smallest_input_limit(drift_plant(), PHI, cb.state_feedback(A, B, L, K=2.0), 3.0,
+                                  f=0.0, x0=[0.0])
+    assert time.perf_counter() - started < 3.0            # was 6.4 s, then an internal error
+    assert (res.value, res.bracket, res.simulations) == (0.0, (0.0, 0.0), 1)
+    assert res.limits == ((0.0,), (0.0,))
+    assert res.note.startswith("the loop without limits never demanded an input (max |u| = 0 "
+                               "in every case): no limit is needed")
+
+
+@pytest.mark.timeout(60)
+def test_10_a_loop_that_holds_at_every_limit_stops_at_the_resolution():
+    # x' = -x + u: the corridor holds from x0 = 0.5 with no input at all, yet u = -K eps != 0
+    stable = cb.linear_plant([[-1.0]], B, L)
+    ctrl = cb.state_feedback([[-1.0]], B, L, K=2.0)
+    res = cb.smallest_input_limit(stable, PHI, ctrl, 2.0, x0=[0.5], resolution=1e-2)
+    top = res.searched[1]
+    assert res.bracket[0] == 0.0 and 0 < res.value <= 1e-2 * top
+    assert all(held for value, held, _ in res.tried)
+    assert res.simulations <= 2 + 8                       # log2(1 / resolution) halvings
+    assert "held at every tried limit down to" in res.note
+
+
+# -- 15. per-input limit shapes ----------------------------------------------------------------------
+def _tilt_and_thrust():
+    """Two channels: a tilt needing about 0.03, a thrust holding 45 against gravity."""
+    eye = np.eye(2)
+    plant = cb.linear_plant(np.zeros((2, 2)), eye, eye, D=eye)
+    ctrl = cb.state_feedback(np.zeros((2, 2)), eye, eye, K=100.0)
+    phi = cb.eps_transform(cb.Corridor([-1.0, -1.0], [1.0, 1.0]))
+    return plant, phi, ctrl
+
+
+@pytest.mark.timeout(120)
+def test_15_a_common_scale_of_per_input_shapes():
+    plant, phi, ctrl = _tilt_and_thrust()
+    args = dict(f=[0.03, -45.0], x0=[0.0, 0.0], resolution=1e-3)
+    res = cb.smallest_input_limit(plant, phi, ctrl, 2.0, u_limits=([-1.0, 0.0], [1.0, 60.0]),
+                                  **args)
+    assert res.quantity == "scale"
+    (lo0, lo1), (hi0, hi1) = res.limits
+    assert lo1 == 0.0 and lo0 == -hi0 == -res.value               # the shapes, scaled
+    assert 44.0 <= hi1 <= 45.5          # the thrust that holds for 2 s (45 holds for ever)
+    np.testing.assert_allclose(hi1, 60.0 * res.value, rtol=1e-12)
+    # limits a little below the ones found fail: the thrust cannot hold the weight
+    tight = cb.closed_loop(plant, phi, ctrl, u_limits=([-0.99 * hi0, 0.0], [0.99 * hi0, 0.99 * hi1]))
+    assert not cb.simulate(tight, 2.0, f=args["f"], x0=args["x0"], on_exit="return").inside
+    # the default keeps the old symmetric search, |u_i| <= U for every input
+    symmetric = cb.smallest_input_limit(plant, phi, ctrl, 2.0, **args)
+    assert symmetric.quantity == "U"
+    assert symmetric.limits == ((-symmetric.value,) * 2, (symmetric.value,) * 2)
+    # the same thrust threshold, but with a tilt limit of 44.6 and a thrust down to -44.6
+    np.testing.assert_allclose(symmetric.value, hi1, rtol=2e-3)
+    assert hi0 < 1.0 < symmetric.value
+
+
+@pytest.mark.parametrize("shape, error, message", [
+    (([0.5, 0.0], [1.0, 1.0]), ValueError, r"^u_limits must contain 0 in every input's shape "
+                                            r"\(lo <= 0 <= hi, lo < hi\): input 0 has \(0\.5, 1\.0\)"),
+    (([-1.0, 0.0], [1.0, 0.0]), ValueError, r"input 1 has \(0\.0, 0\.0\)"),
+    (([-1.0, 0.0], [1.0, np.inf]), ValueError, r"^u_limits must be finite"),
+    (([-1.0, 0.0, 0.0], [1.0, 1.0, 1.0]), ValueError, r"^u_limits must give a number or one value "
+                                                      r"per input \(2\) for each side, got 3"),
+    ((-1.0,), ValueError, r"^u_limits must be a pair \(lo, hi\)"),
+    ((lambda t: -1.0, 1.0), TypeError, r"^u_limits must be numbers or vectors"),
+])
+def test_15_bad_shapes_are_refused(shape, error, message):
+    plant, phi, ctrl = _tilt_and_thrust()
+    with pytest.raises(error, match=message):
+        cb.smallest_input_limit(plant, phi, ctrl, 2.0, f=[0.03, -45.0], x0=[0.0, 0.0],
+                                u_limits=shape)

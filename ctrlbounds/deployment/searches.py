@@ -1,6 +1,7 @@
 """What actuator and what computer does a design need: two bisections on simulations.
 
 :func:`smallest_input_limit` finds the smallest symmetric limit ``|u| <= U``
+(or the smallest common scale of per-input limit shapes the user gives)
 and :func:`largest_sample_period` the largest sampling period ``h`` for
 which the corridor still holds over the horizon, from the given initial
 state(s) under the given disturbance(s).  Both are *simulated* answers (for
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -35,7 +37,8 @@ class SearchResult:
     Attributes
     ----------
     quantity : str
-        ``"U"`` (symmetric input limit) or ``"h"`` (sampling period).
+        ``"U"`` (symmetric input limit), ``"scale"`` (the common factor of
+        per-input limit shapes) or ``"h"`` (sampling period).
     value : float
         The smallest ``U`` / largest ``h`` at which the corridor held over
         the horizon in every case; ``nan`` when no tried value held.
@@ -56,6 +59,9 @@ class SearchResult:
     note : str
         How the search ended, in words (with the number of runs the solver
         gave up on inside the corridor: those count as not held, margin nan).
+    limits : ((float, ...), (float, ...)) or None
+        For an input-limit search, the limits ``(u_min, u_max)`` found, one
+        entry per input (``value`` times the shape); None for ``"h"``.
 
     Examples
     --------
@@ -73,6 +79,7 @@ class SearchResult:
     simulations: int
     tried: tuple
     note: str
+    limits: Optional[tuple] = None
 
     def __float__(self):
         return float(self.value)
@@ -142,12 +149,14 @@ def _options(method, rtol, atol, measurement_noise):
             if value is not None}
 
 
-def _bisect(trial, good, bad, resolution):
+def _bisect(trial, good, bad, resolution, floor=0.0):
     """Halve the bracket between `good` (held) and `bad` (failed) down to ``resolution * good``.
 
-    Either may be the larger one; returns the final ``(good, bad)``.
+    Either may be the larger one; returns the final ``(good, bad)``.  It
+    also stops once `good` is at or below `floor` (towards ``bad = 0``
+    the relative width never shrinks).
     """
-    while abs(bad - good) > resolution * good:
+    while abs(bad - good) > resolution * good and good > floor:
         mid = 0.5 * (good + bad)
         if trial(mid)[0]:
             good = mid
@@ -156,19 +165,72 @@ def _bisect(trial, good, bad, resolution):
     return good, bad
 
 
-def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, resolution=1e-3,
-                         factor=1.05, anti_windup=None, tracking_time=None,
-                         measurement_noise=None, method=None, rtol=None, atol=None):
-    """Smallest symmetric limit ``|u_i| <= U`` that keeps the corridor.
+def _limit_shape(u_limits, m):
+    """The per-input shape ``(lo, hi)`` of :func:`smallest_input_limit`, each ``(m,)``."""
+    if u_limits is None:
+        return np.full(m, -1.0), np.full(m, 1.0)
+    if not isinstance(u_limits, (tuple, list)) or len(u_limits) != 2:
+        raise ValueError(f"u_limits must be a pair (lo, hi) of limit shapes, got {u_limits!r}")
+    sides = []
+    for side in u_limits:
+        try:
+            arr = np.asarray(side, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"u_limits must be numbers or vectors (the shape of the limits, "
+                            f"scaled by the search), got {side!r}") from None
+        if arr.ndim > 1 or arr.size not in (1, m):
+            raise ValueError(f"u_limits must give a number or one value per input ({m}) for each "
+                             f"side, got {arr.size}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"u_limits must be finite (a shape that the search scales), got "
+                             f"{arr.tolist()!r}; leave an input unlimited with a large value")
+        sides.append(np.broadcast_to(arr.reshape(-1), (m,)).copy())
+    lo, hi = sides
+    bad = ~((lo <= 0) & (0 <= hi) & (lo < hi))
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"u_limits must contain 0 in every input's shape (lo <= 0 <= hi, lo < hi): input {i} "
+            f"has ({float(lo[i])!r}, {float(hi[i])!r}); the search scales the shape by a factor, "
+            "so the limits must grow with it")
+    return lo, hi
 
-    What is found: the smallest ``U`` on the bisection's grid for which the
-    corridor held over `T` from `x0` under `f` (every case), with the plant
-    receiving ``sat(u)`` (:func:`~ctrlbounds.closed_loop`'s ``u_limits``,
-    the same ``U`` for every input).  Bracket: ``(0, U_hi]`` with
-    ``U_hi = factor * max|u|`` of the unlimited run(s) (where the limit is
-    never active, checked by a simulation); ``U = 0`` is taken to fail
+
+def _needed_scale(u_demand, lo, hi):
+    """The smallest factor of the shape ``(lo, hi)`` that never clips `u_demand` ``(m, M)``.
+
+    A direction with a zero shape (``hi_i = 0`` or ``lo_i = 0``) clips at any
+    factor and does not count.
+    """
+    up = np.max(np.maximum(u_demand, 0.0), axis=1, initial=0.0)
+    down = np.max(np.maximum(-u_demand, 0.0), axis=1, initial=0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.concatenate([np.where(hi > 0, up / hi, 0.0), np.where(lo < 0, down / -lo, 0.0)])
+    return float(np.max(need, initial=0.0))
+
+
+def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u_limits=None,
+                         resolution=1e-3, factor=1.05, anti_windup=None, tracking_time=None,
+                         measurement_noise=None, method=None, rtol=None, atol=None):
+    """Smallest input limit that keeps the corridor.
+
+    What is found: by default the smallest symmetric limit
+    ``|u_i| <= U`` (the same ``U`` for every input); with a shape
+    ``u_limits=(lo, hi)`` the smallest common factor ``s`` of per-input
+    limits ``s lo_i <= u_i <= s hi_i`` (asymmetric allowed), so that inputs
+    of different sizes (a tilt force of 0.03 N and a thrust of 45 N) get
+    limits of their own.  The default is the shape ``(-1, 1)`` for every
+    input (``s = U``).  The plant receives ``sat(u)``
+    (:func:`~ctrlbounds.closed_loop`'s ``u_limits``); the corridor must
+    hold over `T` from `x0` under `f` (every case).
+
+    Bracket: ``(0, s_hi]`` with ``s_hi = factor * s_peak``, ``s_peak`` the
+    smallest factor at which the unlimited run(s) never reach a limit
+    (checked by a simulation at ``s_hi``); ``s = 0`` is taken to fail
     without simulating it.  Bisection until ``held - failed <=
-    resolution * held``.
+    resolution * held``, or until ``held <= resolution * s_hi`` (the loop
+    needs almost no input: the note says so).  A loop whose unlimited
+    run(s) demand no input at all answers 0 after those runs.
 
     Parameters
     ----------
@@ -184,10 +246,14 @@ def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, re
     cases : sequence of (f, x0), optional
         Several cases instead of `f`, `x0` (e.g. a sweep's); the corridor
         must hold in all of them.
+    u_limits : (lo, hi), optional
+        The shape of the limits: each side a number (every input) or one
+        finite value per input, with ``lo_i <= 0 <= hi_i`` and
+        ``lo_i < hi_i``.  Default None: ``(-1, 1)``, the symmetric search.
     resolution : float, optional
         Relative width of the final bracket (default ``1e-3``).
     factor : float, optional
-        ``U_hi`` over the unlimited peak (default 1.05).
+        ``s_hi`` over ``s_peak`` (default 1.05).
     anti_windup, tracking_time
         As for :func:`~ctrlbounds.closed_loop`.
     measurement_noise : Signal, optional
@@ -197,13 +263,17 @@ def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, re
     Returns
     -------
     SearchResult
-        ``quantity="U"``.
+        ``quantity="U"`` (default) or ``"scale"`` (with `u_limits`);
+        ``limits`` holds the per-input ``(u_min, u_max)`` found.
 
     Raises
     ------
     ValueError
         If the unlimited loop already leaves its corridor (no limit can
-        help), or an argument is out of range.
+        help), the shape does not contain 0 or has the wrong size, or an
+        argument is out of range.
+    TypeError
+        If the shape is not numbers.
 
     Examples
     --------
@@ -216,14 +286,30 @@ def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, re
     ...                               resolution=1e-2)
     >>> 0.16 < res.value < 0.18, res.bracket[0] < res.value
     (True, True)
+
+    With a shape: only a negative input is needed against ``f = 0.5``, so
+    the shape ``(-1, 0.1)`` gives a limit below zero of the same size:
+
+    >>> res = cb.smallest_input_limit(plant, phi, ctrl, 3.0, f=0.5, x0=[0.0],
+    ...                               u_limits=(-1.0, 0.1), resolution=1e-2)
+    >>> res.quantity, 0.16 < -res.limits[0][0] < 0.18
+    ('scale', True)
     """
     resolution = _resolution(resolution)
     if not (isinstance(factor, numbers.Real) and factor >= 1):
         raise ValueError(f"factor must be a number >= 1, got {factor!r}")
     cases = _cases(f, x0, cases)
     options = _options(method, rtol, atol, measurement_noise)
-    free = _Trial(lambda _: closed_loop(plant, phi, ctrl), T, cases, options)
-    peak = 0.0
+    unlimited = closed_loop(plant, phi, ctrl)
+    m = unlimited.spec.plant_dynamics.m
+    lo, hi = _limit_shape(u_limits, m)
+    quantity = "U" if u_limits is None else "scale"
+
+    def limits(scale):
+        return tuple((scale * lo).tolist()), tuple((scale * hi).tolist())
+
+    free = _Trial(lambda _: unlimited, T, cases, options)
+    peak, demanded = 0.0, False
     for case in cases:
         free.cases = [case]
         held, resp = free(np.inf)
@@ -232,21 +318,38 @@ def smallest_input_limit(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, re
                 f"the loop without input limits already leaves its corridor at t={resp.t_exit:.6g} "
                 f"(case x0={np.round(np.asarray(case[1], dtype=float), 6).tolist()}): no input "
                 "limit can keep it")
-        peak = max(peak, float(np.max(np.abs(resp.u_demand))))
-    trial = _Trial(lambda U: closed_loop(plant, phi, ctrl, u_limits=(-U, U), anti_windup=anti_windup,
-                                         tracking_time=tracking_time), T, cases, options)
+        demand = np.asarray(resp.u_demand, dtype=float).reshape(m, -1)
+        demanded = demanded or bool(np.any(demand))
+        peak = max(peak, _needed_scale(demand, lo, hi))
+    if not demanded:  # sat(0) = 0 at every limit: the same run, held
+        return SearchResult(quantity, 0.0, (0.0, 0.0), (0.0, 0.0), resolution, free.simulations,
+                            tuple(free.tried),
+                            "the loop without limits never demanded an input (max |u| = 0 in every "
+                            "case): no limit is needed, and a limit of 0 gives the same run (not "
+                            "simulated: u_limits needs u_min < u_max)" + _failures(free),
+                            limits(0.0))
+    trial = _Trial(lambda s: closed_loop(plant, phi, ctrl, u_limits=(s * lo, s * hi),
+                                         anti_windup=anti_windup, tracking_time=tracking_time),
+                   T, cases, options)
     trial.simulations, trial.tried = free.simulations, free.tried
-    hi = factor * peak if peak > 0 else 1.0
-    searched = (0.0, hi)
-    if not trial(hi)[0]:
+    top = factor * peak if peak > 0 else 1.0
+    searched = (0.0, top)
+    if not trial(top)[0]:
         raise ValueError(
-            f"the corridor does not hold with |u| <= {hi:.6g} ({factor} times the unlimited "
-            "peak): the limit is active between output times; pass a finer T or a larger factor")
-    hi, lo = _bisect(trial, hi, 0.0, resolution)
-    return SearchResult("U", hi, (lo, hi), searched, resolution, trial.simulations,
-                        tuple(trial.tried),
-                        f"bisection on (0, {searched[1]:.6g}]: |u| <= {hi:.6g} held, "
-                        f"{lo:.6g} failed (unlimited peak {peak:.6g})" + _failures(trial))
+            f"the corridor does not hold with the limits {limits(top)} ({factor} times those the "
+            "unlimited run never reaches): the limit is active between output times; pass a "
+            "finer T or a larger factor")
+    held, failed = _bisect(trial, top, 0.0, resolution, floor=resolution * top)
+    name = "U" if u_limits is None else "scale"
+    note = (f"bisection on (0, {top:.6g}]: {name} = {held:.6g} held, {failed:.6g} failed "
+            f"(the unlimited run reaches {name} = {peak:.6g})")
+    if failed == 0.0:
+        note = (f"held at every tried limit down to {name} = {held:.6g} = resolution x "
+                f"{top:.6g}: the corridor needs almost no input here; 0 is not simulated")
+    if u_limits is not None:
+        note += f"; limits found: u_min = {list(limits(held)[0])}, u_max = {list(limits(held)[1])}"
+    return SearchResult(quantity, held, (failed, held), searched, resolution, trial.simulations,
+                        tuple(trial.tried), note + _failures(trial), limits(held))
 
 
 def largest_sample_period(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u_limits=None,
