@@ -543,13 +543,16 @@ class Signal(abc.ABC):
         """
         name = _check_name(name)
         renamed = copy.copy(self)
-        object.__setattr__(renamed, "name", name)  # frozen dataclasses: not through setattr
-        for key in ("parts", "base"):
-            inner = getattr(self, key, None)
-            if isinstance(inner, Signal):
-                object.__setattr__(renamed, key, inner.named(name))
-            elif isinstance(inner, tuple):
-                object.__setattr__(renamed, key, tuple(part.named(name) for part in inner))
+        try:
+            object.__setattr__(renamed, "name", name)  # frozen dataclasses: not via setattr
+            for key in ("parts", "base"):
+                inner = getattr(self, key, None)
+                if isinstance(inner, Signal):
+                    object.__setattr__(renamed, key, inner.named(name))
+                elif isinstance(inner, tuple):
+                    object.__setattr__(renamed, key, tuple(part.named(name) for part in inner))
+        except AttributeError:  # a user subclass with slots or a read-only name: as it is
+            return self
         return renamed
 
     def __add__(self, other):

@@ -199,7 +199,7 @@ def _run_members(members, T, f, options, progress):
     """One group through the batch solver; a failure of the group is reported per case."""
     try:
         specs = [clsys.spec for _, clsys, _ in members]
-        signal = as_signal(f, specs[0].model.l)
+        signal = as_signal(f, specs[0].model.l, t0=float(T[0]))
         outcomes = run_group(specs, [x0 for _, _, x0 in members], T, signal,
                              method=options.solver.method, rtol=options.solver.rtol,
                              atol=options.solver.atol, exit_margin=options.solver.exit_margin,
