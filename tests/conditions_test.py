@@ -249,8 +249,12 @@ def test_crossing_corridor_is_caught():
 
 def test_unbounded_time_derivative_is_caught():
     # upper = 2 + sqrt(t), with its derivative 1 / (2 sqrt t): infinite at t = 0
-    corridor = cb.Corridor(0.0, lambda t: 2 + np.sqrt(np.abs(t)), dupper=lambda t: 1 / (2 * np.sqrt(np.abs(t))))
-    phi = cb.eps_transform(corridor, "logistic")
+    upper, dupper = lambda t: 2 + np.sqrt(np.abs(t)), lambda t: 1 / (2 * np.sqrt(np.abs(t)))
+    with np.errstate(divide="ignore"), pytest.raises(
+            ValueError, match=r"^dupper is not finite in channel 0 at t=0\.0: inf"):
+        cb.Corridor(0.0, upper, dupper=dupper)  # the corridor refuses it (issue 20) ...
+    corridor = cb.Corridor(0.0, upper, dupper=dupper, check_times=np.linspace(0.1, 5.0, 11))
+    phi = cb.eps_transform(corridor, "logistic")  # ... unless it is checked away from t = 0
     with np.errstate(divide="ignore"):  # the user's derivative divides by zero at t = 0
         report = cb.check_conditions(phi, np.linspace(0.0, 5.0, 11))
     assert not report.ok
@@ -271,7 +275,10 @@ def test_large_time_derivative_and_dt_bound():
 
 
 def test_wrong_bound_derivative_is_caught_by_d():
-    corridor = cb.Corridor(0.0, lambda t: 2 + np.sin(t), dupper=lambda t: np.cos(2 * t))  # should be cos t
+    upper, wrong = lambda t: 2 + np.sin(t), lambda t: np.cos(2 * t)  # should be cos t
+    with pytest.raises(ValueError, match=r"^dupper disagrees with upper in channel 0"):
+        cb.Corridor(0.0, upper, dupper=wrong)  # the corridor refuses it (issue 20) ...
+    corridor = cb.Corridor(0.0, upper, dupper=wrong, check_times=[0.0])  # ... where it is right
     report = cb.check_conditions(cb.eps_transform(corridor, "exponential"), T)
     assert report.conditions == {"a": True, "b": True, "c": True, "positive": True, "d": False}
     assert report.failures[0].startswith("(d) dPhi/dt does not match Phi in channel 0")
