@@ -175,6 +175,7 @@ html_theme = "pydata_sphinx_theme"
 html_title = f"ctrlbounds {release}"
 html_theme_options = {
     "navigation_with_keys": False,
+    "header_links_before_dropdown": 6,     # the five sections of index.md, no "More"
     "show_toc_level": 2,
 }
 html_static_path = []
