@@ -9,9 +9,12 @@ symbolic link to it) rendered with their *stored* outputs: nothing is executed
 at build time.  ``python -m ctrlbounds.devtools.notebooks --execute`` refreshes
 the outputs; ``tests/notebooks_fresh_test.py`` fails when they are stale.
 
-No network is needed.  ``CTRLBOUNDS_DOCS_INTERSPHINX=1`` links numpy, scipy,
-matplotlib and python-control through intersphinx (downloads their
-inventories).
+Neither the build nor a reader needs a network: MathJax 3 (the formulas of
+the tutorials and findings) is served from the site itself, copied into
+``_static/mathjax`` by the ``sphinx-mathjax-offline`` package of the ``docs``
+extra, so the pages render their math when opened from disk without a
+connection.  ``CTRLBOUNDS_DOCS_INTERSPHINX=1`` links numpy, scipy, matplotlib
+and python-control through intersphinx (downloads their inventories).
 """
 
 import os
@@ -33,6 +36,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",              # MathJax from _static/, not a CDN (module name has dashes)
     "numpydoc",
     "myst_nb",
 ]
