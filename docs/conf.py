@@ -2,7 +2,11 @@
 
 Build (README, "Documentation")::
 
-    pip install -e ".[docs]" && sphinx-build -W --keep-going -b html docs docs/_build/html
+    pip install -e ".[docs]" && sphinx-build -W --keep-going -b html docs docs/_build/html && python -m pytest -p no:xdist tests/docs_site_test.py
+
+``tests/docs_site_test.py`` reads the built pages (header, titles, figures,
+API pages); ``python -m ctrlbounds.devtools.screenshots DIR`` shows them in
+headless Chromium.
 
 The tutorials are the notebooks of ``notebooks/`` (``docs/tutorials`` is a
 symbolic link to it) rendered with their *stored* outputs: nothing is executed
