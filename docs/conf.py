@@ -2,16 +2,23 @@
 
 Build (README, "Documentation")::
 
-    pip install -e ".[docs]" && sphinx-build -W --keep-going -b html docs docs/_build/html
+    pip install -e ".[docs]" && sphinx-build -W --keep-going -b html docs docs/_build/html && python -m pytest -p no:xdist tests/docs_site_test.py
+
+``tests/docs_site_test.py`` reads the built pages (header, titles, figures,
+API pages); ``python -m ctrlbounds.devtools.screenshots DIR`` shows them in
+headless Chromium.
 
 The tutorials are the notebooks of ``notebooks/`` (``docs/tutorials`` is a
 symbolic link to it) rendered with their *stored* outputs: nothing is executed
 at build time.  ``python -m ctrlbounds.devtools.notebooks --execute`` refreshes
 the outputs; ``tests/notebooks_fresh_test.py`` fails when they are stale.
 
-No network is needed.  ``CTRLBOUNDS_DOCS_INTERSPHINX=1`` links numpy, scipy,
-matplotlib and python-control through intersphinx (downloads their
-inventories).
+Neither the build nor a reader needs a network: MathJax 3 (the formulas of
+the tutorials and findings) is served from the site itself, copied into
+``_static/mathjax`` by the ``sphinx-mathjax-offline`` package of the ``docs``
+extra, so the pages render their math when opened from disk without a
+connection.  ``CTRLBOUNDS_DOCS_INTERSPHINX=1`` links numpy, scipy, matplotlib
+and python-control through intersphinx (downloads their inventories).
 """
 
 import os
@@ -33,6 +40,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",              # MathJax from _static/, not a CDN (module name has dashes)
     "numpydoc",
     "myst_nb",
 ]
@@ -175,6 +183,7 @@ html_theme = "pydata_sphinx_theme"
 html_title = f"ctrlbounds {release}"
 html_theme_options = {
     "navigation_with_keys": False,
+    "header_links_before_dropdown": 6,     # the five sections of index.md, no "More"
     "show_toc_level": 2,
 }
 html_static_path = []
