@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import pathlib
+import re
 
 import pytest
 
@@ -141,3 +142,85 @@ def test_the_sdp_check_sees_a_theorem_import(tmp_path):
     probe.write_text("from . import solve\nfrom ... import _validation\n\ndef f():\n"
                      "    from ..theorem3 import theorem3\n    import ctrlbounds.lmi.region\n")
     assert _lmi_imports(probe, lmi=tmp_path) == {"theorem3", "region"}
+
+
+# -- one loop, one verdict (issue 19) ---------------------------------------------------------
+def _module_name(path):
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def _module_imports(path):
+    """The ctrlbounds modules that the module at `path` imports (module level and inside functions)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if target.startswith("ctrlbounds"):
+                found.add(target)
+        elif isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.startswith("ctrlbounds"))
+    return found
+
+
+def test_no_module_imports_itself_back():
+    """No import cycle between two modules (simulate and the sampled runner had one)."""
+    paths = {(_module_name(p)): p for p in PACKAGE.rglob("*.py")}
+    graph = {name: {t for t in _module_imports(path) if t in paths and t != name
+                    and not paths[t].name == "__init__.py"}
+             for name, path in paths.items() if path.name != "__init__.py"}
+    state = {}
+
+    def visit(node, trail):
+        state[node] = "open"
+        for nxt in graph.get(node, ()):
+            if state.get(nxt) == "open":
+                raise AssertionError(f"import cycle: {' -> '.join(trail + [node, nxt])}")
+            if nxt not in state:
+                visit(nxt, trail + [node])
+        state[node] = "done"
+
+    for node in graph:
+        if node not in state:
+            visit(node, [])
+
+
+#: Source fragments of the verdict: the exit test, the exit threshold at exit_margin, the
+#: inside rule, the exit channel and the outcome record, each in one module only.
+VERDICT_FRAGMENTS = {
+    r"def leaving": "the exit test",
+    r"exit_threshold\(exit_margin": "the exit threshold",
+    r"np\.all\(margin > 0\)": "the inside rule",
+    r"argmax\(np\.abs\(eps": "an exit channel rule",
+    r"Outcome\(\s*inside=": "the outcome record",
+}
+
+
+@pytest.mark.parametrize("fragment", list(VERDICT_FRAGMENTS))
+def test_the_verdict_exists_once(fragment):
+    holders = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
+                     if re.search(fragment, p.read_text()))
+    allowed = [] if "argmax" in fragment else ["simulation/verdict.py"]
+    assert holders == allowed, (VERDICT_FRAGMENTS[fragment], holders)
+
+
+def test_the_checker_sees_a_cycle(tmp_path):
+    """The cycle check reads relative imports the way Python resolves them."""
+    pkg = tmp_path / "ctrlbounds" / "sim"
+    pkg.mkdir(parents=True)
+    (pkg / "a.py").write_text("from .b import x\n")
+    global PACKAGE
+    saved, PACKAGE = PACKAGE, tmp_path / "ctrlbounds"
+    try:
+        assert _module_imports(pkg / "a.py") == {"ctrlbounds.sim.b"}
+    finally:
+        PACKAGE = saved

@@ -4,6 +4,7 @@
 - :mod:`.batch_loop` -- closed loops of one structure as one vectorized right-hand side,
   integrated by :mod:`ctrlbounds.integrators.batch_radau` (Radau IIA over many cases);
 - :mod:`.result` -- :class:`SweepResult`, the per-case verdicts and margins;
+- :mod:`.checkpoint` -- finished chunks on disk, refused when the sweep differs;
 - :mod:`.sweep` -- :func:`sweep` itself: sampling, building, chunking, executors, progress.
 """
 

@@ -61,13 +61,9 @@ Keep the work of a long sweep, stop it with Ctrl-C and start it again:
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import numbers
 import os
-import pathlib
 import signal
-import tempfile
 import threading
 import time
 import warnings
@@ -80,10 +76,11 @@ from ..simulation.signals import as_signal
 from ..simulation.options import SimulationOptions
 from ..simulation.simulate import DEFAULTS, initial_output, initial_states, simulate
 from ..simulation.verdict import check_initial
-from .batch_loop import SOLVERS, CaseOutcome, group_key, outcome_of, run_group
+from .batch_loop import SOLVERS, group_key, outcome_of, run_group
+from .checkpoint import Checkpoint, fingerprint
 from .hypotheses import HypothesisChecks, check_cases
 from .result import SweepInterrupted, SweepResult
-from ..families.space import Interval, as_space, sample_space
+from ..families.space import as_space, sample_space
 
 __all__ = ["sweep"]
 
@@ -96,9 +93,6 @@ DEFAULT_CHUNK = 128
 #: Cases per chunk in this process with a checkpoint (without one: all in one chunk;
 #: each chunk costs the slow tail of its cases again, see docs/sweeps.md).
 CHECKPOINT_CHUNK = 1024
-
-#: Version of the checkpoint's files.
-CHECKPOINT_FORMAT = 1
 
 #: The choices of ``sweep(on_interrupt=...)``.
 ON_INTERRUPT = ("raise", "return")
@@ -434,8 +428,8 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
     out = [None] * len(rows)
     store = None
     if checkpoint is not None:
-        store = _Checkpoint(checkpoint, _fingerprint(space, n, sampler, seed, corners, T,
-                                                     options, rows))
+        store = Checkpoint(checkpoint, fingerprint(space, n, sampler, seed, corners, T,
+                                                   options, rows, f))
         store.load(out)
     todo = [i for i, outcome in enumerate(out) if outcome is None]
     size = _chunk_size(chunk_size, executor, checkpoint, len(todo))
@@ -631,148 +625,3 @@ def _collect(names, points, out, T, elapsed):
         path=np.array(paths, dtype="<U8"), horizon=float(T[-1]), elapsed=elapsed,
         index=done, n_requested=len(out), hypotheses=checks, **arrays,
     )
-
-
-# -- the checkpoint ------------------------------------------------------------------------
-def _fingerprint(space, n, sampler, seed, corners, T, options, rows):
-    """What makes two sweeps the same one, as JSON values (build and f cannot be compared)."""
-    if sampler != "grid" and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)):
-        raise ValueError(f"checkpoint needs the same points in every run: seed must be an "
-                         f"integer (or sampler='grid'), got seed={seed!r}")
-    return {
-        "format": CHECKPOINT_FORMAT,
-        "space": {name: _describe_axis(axis) for name, axis in space.items()},
-        "n": int(n), "sampler": sampler, "seed": None if seed is None else int(seed),
-        "corners": bool(corners),
-        "T": {"size": int(T.size), "first": float(T[0]), "last": float(T[-1])},
-        "T_sha256": hashlib.sha256(np.ascontiguousarray(T, dtype=float).tobytes()).hexdigest(),
-        **{key: getattr(options.solver, key) for key in ("method", "rtol", "atol", "exit_margin")},
-        **({"hypotheses": options.hypotheses} if options.hypotheses else {}),
-        "cases": len(rows),
-        "points_sha256": hashlib.sha256(repr(rows).encode()).hexdigest(),
-    }
-
-
-#: The fingerprint's digests, by what they stand for (for the refusal's message).
-_DIGESTS = {"T_sha256": "the output times", "points_sha256": "the sampled points"}
-
-
-def _describe_axis(axis):
-    if isinstance(axis, Interval):
-        return ["interval", axis.low, axis.high]
-    return ["choice", [repr(value) for value in axis.values]]
-
-
-class _Checkpoint:
-    """A directory of chunks: ``sweep.json``, a ``chunk-<first>.json`` each.
-
-    Every file is written to a temporary name and renamed (atomic), so a
-    crash or an interrupt leaves either a whole chunk or none.
-    """
-
-    MANIFEST = "sweep.json"
-
-    def __init__(self, path, fingerprint):
-        self.path = pathlib.Path(path)
-        self._open(fingerprint)
-
-    def _open(self, fingerprint):
-        if self.path.exists() and not self.path.is_dir():
-            raise ValueError(f"checkpoint={str(self.path)!r} is a file; give a directory")
-        self.path.mkdir(parents=True, exist_ok=True)
-        manifest = self.path / self.MANIFEST
-        if manifest.exists():
-            _compare(self.path, self._read_manifest(manifest), _as_json(fingerprint))
-        elif any(not entry.name.startswith(".tmp-") for entry in self.path.iterdir()):
-            raise ValueError(f"checkpoint={str(self.path)!r} is neither empty nor a sweep "
-                             f"checkpoint (no {self.MANIFEST}); give a new directory")
-        else:
-            self._write(manifest, fingerprint)
-
-    def _read_manifest(self, manifest):
-        try:
-            return json.loads(manifest.read_text())
-        except ValueError as exc:
-            raise ValueError(f"checkpoint={str(self.path)!r}: {self.MANIFEST} is unreadable "
-                             f"({exc}); delete the directory to start again") from None
-
-    def load(self, out):
-        """Fill `out` with the outcomes of the chunks already in the directory."""
-        for file in sorted(self.path.glob("chunk-*.json")):
-            try:
-                chunk = json.loads(file.read_text())
-                pairs = [(int(i), _decode(case))
-                         for i, case in zip(chunk["indices"], chunk["cases"])]
-            except (ValueError, KeyError, TypeError) as exc:
-                warnings.warn(f"checkpoint file {str(file)!r} is unreadable ({exc}); its "
-                              "cases run again", UserWarning, stacklevel=4)
-                continue
-            for i, triple in pairs:
-                if 0 <= i < len(out):
-                    out[i] = triple
-
-    def save(self, indices, outcomes):
-        """Write one finished chunk."""
-        chunk = {"indices": [int(i) for i in indices], "cases": [_encode(o) for o in outcomes]}
-        self._write(self.path / f"chunk-{int(indices[0]):09d}.json", chunk)
-
-    def _write(self, target, content):
-        fd, temporary = tempfile.mkstemp(dir=self.path, prefix=".tmp-", suffix=".json")
-        try:
-            with os.fdopen(fd, "w") as stream:
-                json.dump(content, stream)
-                stream.flush()
-                os.fsync(stream.fileno())
-            os.replace(temporary, target)
-        except BaseException:
-            pathlib.Path(temporary).unlink(missing_ok=True)
-            raise
-
-
-def _as_json(value):
-    return json.loads(json.dumps(value))
-
-
-def _compare(path, stored, wanted):
-    """Refuse a checkpoint whose sweep differs from this one, naming what differs."""
-    keys = sorted(set(stored) | set(wanted))
-    differ = [key for key in keys if stored.get(key) != wanted.get(key)]
-    if not differ:
-        return
-    details = "; ".join(f"{_DIGESTS[key]} differ" if key in _DIGESTS
-                        else f"{key}: checkpoint {stored.get(key)!r}, now {wanted.get(key)!r}"
-                        for key in differ)
-    raise ValueError(f"checkpoint={str(path)!r} belongs to another sweep ({details}); "
-                     "use a new directory, or delete this one to start again")
-
-
-def _encode(entry):
-    outcome, error, path, *checks = entry
-    out = {"outcome": None if outcome is None else dataclasses.asdict(outcome),
-           "error": error, "path": path}
-    if checks:
-        out["checks"] = checks[0]
-    return out
-
-
-#: The JSON types of a stored outcome's fields (the others are numbers, NaN included).
-_OUTCOME_TYPES = {"inside": (bool,), "exit_channel": (int,)}
-
-
-def _checked_fields(outcome):
-    """Refuse a stored outcome whose values have the wrong type (TypeError: rerun the chunk)."""
-    for name, value in outcome.items():
-        kinds = _OUTCOME_TYPES.get(name, (int, float))
-        if (isinstance(value, bool) and bool not in kinds) or not isinstance(value, kinds):
-            raise TypeError(f"outcome field {name} must be {' or '.join(k.__name__ for k in kinds)}"
-                            f", got {value!r}")
-    return outcome
-
-
-def _decode(case):
-    outcome = case["outcome"]
-    if not (outcome is None or isinstance(outcome, dict)):
-        raise TypeError(f"outcome must be an object or null, got {outcome!r}")
-    entry = (None if outcome is None else CaseOutcome(**_checked_fields(outcome)), case["error"],
-             case["path"])
-    return entry + (case["checks"],) if "checks" in case else entry
