@@ -165,6 +165,7 @@ def _public_exceptions():
         "DisturbanceJumpWarning": cb.DisturbanceJumpWarning("f jumped at t=1"),
         "SweepInterrupted": cb.SweepInterrupted(result, "/tmp/checkpoint"),
         "SweepInterrupted-no-checkpoint": cb.SweepInterrupted(result),
+        "SolverFailure": cb.SolverFailure(0.3, 0.41, "Unexpected istate in LSODA"),
     }
 
 

@@ -114,6 +114,7 @@ class _Trial:
     def __init__(self, build, T, cases, options):
         self.build, self.T, self.cases, self.options = build, T, cases, options
         self.tried, self.simulations, self.failures = [], 0, 0
+        self.first_failure = None  # (value, the SolverFailure's message)
 
     def __call__(self, value):
         clsys = self.build(value)
@@ -124,8 +125,10 @@ class _Trial:
             self.simulations += 1
             try:
                 resp = simulate(clsys, self.T, x0=x0, f=f, on_exit="return", **self.options)
-            except RuntimeError:  # the solver gave up inside the corridor: not established
+            except RuntimeError as exc:  # the solver gave up inside the corridor: not established
                 self.failures += 1
+                if self.first_failure is None:
+                    self.first_failure = (float(value), str(exc))
                 held, worst = False, float("nan")
                 break
             worst = min(worst, resp.min_margin if resp.inside else min(resp.min_margin, 0.0))
@@ -139,8 +142,9 @@ class _Trial:
 def _failures(trial):
     if not trial.failures:
         return ""
+    value, message = trial.first_failure
     return (f"; {trial.failures} run(s) ended by a solver failure inside the corridor, "
-            "counted as not held")
+            f"counted as not held (the first, at {value:.6g}: {message})")
 
 
 def _options(method, rtol, atol, measurement_noise):

@@ -18,6 +18,7 @@ from .signals import (
 )
 from .options import SimulationOptions
 from .simulate import DisturbanceJumpWarning, simulate
+from .verdict import SolverFailure
 
 __all__ = [
     "BatchSolution",
@@ -37,5 +38,6 @@ __all__ = [
     "saturate",
     "simulate",
     "DisturbanceJumpWarning",
+    "SolverFailure",
     "SimulationOptions",
 ]

@@ -71,8 +71,8 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 
 import numpy as np
 
-from .._validation import as_positive, as_time_grid
-from ..simulation.signals import as_signal
+from .._validation import as_positive, as_time_grid, as_vector
+from ..simulation.signals import Signal, as_signal
 from ..simulation.options import SimulationOptions
 from ..simulation.simulate import DEFAULTS, initial_output, initial_states, simulate
 from ..simulation.verdict import check_initial
@@ -138,7 +138,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
     groups = {}
     for i, params in enumerate(rows):
         try:
-            clsys, x0, y0 = _build_case(build, params)
+            clsys, x0, y0 = _build_case(build, params, options.xi0)
             check_initial(clsys.spec.transform, y0, T[0])
         except _MissingParameterError:
             raise
@@ -148,7 +148,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         spec = clsys.spec
         if spec.fusable:
             blocks[i] = (spec.model, spec.law, spec.transform)
-        if spec.fusable and options.solver.method in SOLVERS:
+        if spec.fusable and options.solver.method in SOLVERS and options.noise is None:
             groups.setdefault(group_key(spec), []).append((i, clsys, x0))
         else:
             out[i] = _simulate_one(clsys, x0, T, f, options)
@@ -175,7 +175,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
     return [triple + (record,) for triple, record in zip(out, checks)]
 
 
-def _build_case(build, params):
+def _build_case(build, params, xi0=None):
     """``(clsys, x0, y0)`` of one case, with the checks ``cb.simulate`` makes."""
     built = build(_Params(params))
     try:
@@ -186,7 +186,7 @@ def _build_case(build, params):
     if spec is None:
         raise TypeError("build(params) must return a closed loop from cb.closed_loop, "
                         f"got {type(clsys).__name__}")
-    X0 = initial_states(clsys, x0)
+    X0 = initial_states(clsys, x0, xi0)
     return clsys, X0, initial_output(clsys, X0)
 
 
@@ -214,7 +214,8 @@ def _simulate_one(clsys, x0, T, f, options):
     method = None if solver.method in SOLVERS else solver.method
     try:
         response = simulate(clsys, T, f, x0, method=method, rtol=solver.rtol, atol=solver.atol,
-                            on_exit="return", exit_margin=solver.exit_margin)
+                            on_exit="return", exit_margin=solver.exit_margin,
+                            measurement_noise=options.noise)
     except Exception as exc:  # noqa: BLE001 - reported per case
         return (None, _describe(exc), "simulate")
     model = clsys.spec.model
@@ -261,14 +262,20 @@ class _SweepOptions:
 
     solver: SimulationOptions
     hypotheses: object = False  # False, True or "lmi"
+    noise: object = None  # the measurement noise, a Signal, or None
+    xi0: object = None  # the controllers' initial state, or None (zero)
 
 
-def _sweep_options(method, rtol, atol, exit_margin, hypotheses):
+def _sweep_options(method, rtol, atol, exit_margin, hypotheses, noise=None, xi0=None):
     """Validated options: the solver's by :class:`~ctrlbounds.SimulationOptions`."""
     if hypotheses not in (False, True, "lmi"):
         raise ValueError(f"hypotheses must be False, True or 'lmi', got {hypotheses!r}")
+    if noise is not None and not isinstance(noise, Signal):
+        raise TypeError("measurement_noise must be None or a cb.Signal of the size of y, "
+                        f"got {type(noise).__name__}")
     solver = DEFAULTS.replace(method=method, rtol=rtol, atol=atol, exit_margin=exit_margin)
-    return _SweepOptions(solver=solver, hypotheses=hypotheses)
+    return _SweepOptions(solver=solver, hypotheses=hypotheses, noise=noise,
+                         xi0=None if xi0 is None else as_vector("xi0", xi0))
 
 
 def _case_rows(points, names):
@@ -302,7 +309,7 @@ def _chunk_size(chunk_size, executor, checkpoint, count):
 def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=None,
           progress=True, corners=False, chunk_size=None, rtol=None, atol=None,
           exit_margin=None, method="Radau", checkpoint=None, on_interrupt="raise",
-          hypotheses=False):
+          hypotheses=False, measurement_noise=None, xi0=None):
     """Simulate a family of closed loops over a parameter space.
 
     Parameters
@@ -356,6 +363,13 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
         ``"raise"`` (default) raises :class:`SweepInterrupted`, whose
         ``.result`` has the finished cases; ``"return"`` returns that
         partial result with a warning.
+    measurement_noise : Signal, optional
+        Sensor noise of the size of ``y``, shared by all cases, as in
+        :func:`~ctrlbounds.simulate`; such cases run one by one through
+        :func:`~ctrlbounds.simulate` (``path == "simulate"``).
+    xi0 : array_like, optional
+        The controllers' initial state (every case; default zero), as in
+        :func:`~ctrlbounds.simulate`.
     hypotheses : {False, True, "lmi"}, optional
         Check for every case the hypotheses of the theorem its controller
         comes from (:mod:`ctrlbounds.sweeps.hypotheses`: zero dynamics,
@@ -421,7 +435,7 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
     _check_options(build, executor, progress, chunk_size, method, checkpoint, on_interrupt)
     space = as_space(space)
     T = _time_grid(T)
-    options = _sweep_options(method, rtol, atol, exit_margin, hypotheses)
+    options = _sweep_options(method, rtol, atol, exit_margin, hypotheses, measurement_noise, xi0)
     points = sample_space(space, n, sampler=sampler, seed=seed, corners=corners)
     names = tuple(space)
     rows = _case_rows(points, names)
