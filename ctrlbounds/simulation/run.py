@@ -417,10 +417,14 @@ class _Runner:
             u = np.column_stack([self.pieces[k].held[1] for k in owner]) if t.size \
                 else np.zeros((loop.plant.m, 0))
             return x, y, demand, u, eps, xi
-        if self.actuated:
+        if self.noise is not None:  # the controller read y + n: its demand point by point
             return loop.actuated_signals(t, W, self.signal, self.noise)
-        x, y, u, eps, xi = loop.signals(t, W, self.signal)
-        return x, y, u, u, eps, xi
+        x, y, demand, eps, xi = loop.signals(t, W, self.signal)
+        limits = getattr(loop, "limits", None)
+        if limits is None:
+            return x, y, demand, demand, eps, xi
+        lo, hi = limits.on(t)                            # the plant receives sat(demand)
+        return x, y, demand, np.minimum(np.maximum(demand, lo), hi), eps, xi
 
     def measures(self, t, W, owner):
         """``(min_k margin, max_k |eps|, max_i |u|)`` at each column."""
