@@ -178,7 +178,6 @@ class _Runner:
         self.phi = loop.phi
         self.sampler = (Sampler(loop, spec.sample_period, spec.discrete, noise)
                         if spec.sampled else None)
-        self.actuated = noise is not None or getattr(loop, "limits", None) is not None
         self.limit = thresholds(self.phi, 0.0, options.exit_margin)
         self.pieces = []
 
