@@ -461,3 +461,27 @@ def test_a_method_without_batch_solver_runs_each_case_through_simulate(method):
         want = cb.simulate(clsys, np.linspace(0.0, 1.0, 2001), x0=x0, method=method,
                            on_exit="return")
         np.testing.assert_allclose(result.min_margin[i], want.min_margin, rtol=1e-12)
+
+
+# --- input limits on the batch path (issue 19) --------------------------------------------
+def _limited_build(limit):
+    def build(p):
+        A = np.array([[0.0, 1.0], [p["a"], 2.0]])
+        B, L, D = [[0.0], [1.0]], [[1.0, 2.0]], [[1.0], [1.0]]
+        plant = cb.linear_plant(A, B, L, D)
+        phi = cb.eps_transform(cb.scaled_corridor(cb.funnel(g0=4.01, g_inf=0.1, rate=0.5),
+                                                  r_low=0.8, r_up=1.0))
+        return cb.closed_loop(plant, phi, cb.state_feedback(A, B, L, K=1.0),
+                              u_limits=(-limit, limit)), [2.0, 1.0]
+    return build
+
+
+@pytest.mark.parametrize("limit", [2.5, 50.0], ids=["binding", "free"])
+def test_limited_loops_run_batched_and_match_simulate(limit):
+    build = _limited_build(limit)
+    f = lambda t: np.sin(3 * t)  # noqa: E731
+    result = sweep(build, {"a": (0.5, 1.5)}, 4.0, n=4, f=f, progress=False)
+    assert set(result.path) == {"batch"}
+    responses = loop_outcomes(build, result, 4.0, f)
+    assert any(r.saturated.any() for r in responses) == (limit == 2.5)
+    assert_matches_loop(result, responses)

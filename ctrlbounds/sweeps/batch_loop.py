@@ -40,7 +40,8 @@ from ..simulation.schedule import restart_schedule
 from ..simulation.verdict import (Outcome, exit_channel, leaving_batch, lowest as _lowest,
                                   outcome, thresholds)
 
-__all__ = ["CaseOutcome", "BatchLoop", "group_key", "outcome_of", "run_group", "SOLVERS"]
+__all__ = ["CaseOutcome", "BatchLoop", "batchable", "group_key", "outcome_of", "run_group",
+           "SOLVERS"]
 
 #: Batch solvers by name: the stiff default and the explicit one.
 SOLVERS = {"Radau": solve_batch_radau, "RK45": solve_batch}
@@ -69,6 +70,14 @@ def outcome_of(response, n=None):
 
 
 # -- grouping ------------------------------------------------------------------------
+def batchable(spec):
+    """True when the batched loop integrates `spec`: matrices, continuous-time, and limits
+    (if any) constant and without anti-windup; other loops run one by one."""
+    limits = spec.limits
+    return (spec.model is not None and spec.law is not None and not spec.sampled
+            and (limits is None or (limits.anti_windup is None and limits.constant)))
+
+
 def group_key(spec):
     """Key of the group a fusable closed loop belongs to.
 
@@ -78,7 +87,7 @@ def group_key(spec):
     """
     model, law = spec.model, spec.law
     nonlinearity = None if model.G is None else structure_key(model.nonlinearity)
-    return (model.n, model.v, model.l, model.k, law.order, nonlinearity)
+    return (model.n, model.v, model.l, model.k, law.order, nonlinearity, spec.limits is not None)
 
 
 # -- the vectorized right-hand side -----------------------------------------------------
@@ -209,10 +218,22 @@ class BatchLoop:
         }
         if has_g:
             matrices["MG"] = [MG for _, MG in maps]
+        self.law_maps = [control_rows(loop.law, loop.Wz, loop.Wy, loop.q) for loop in self.loops]
+        self.limited = specs[0].limits is not None
+        if self.limited:
+            # [M x'; xi'] = H_free [c; f] + [M B; 0] sat(U c): the input rows taken out of H
+            matrices["MB"], matrices["U"] = [], []
+            for loop, U, H in zip(self.loops, self.law_maps, matrices["H"]):
+                MB = np.vstack([loop.N, loop.model.L]) @ loop.model.B
+                H[: self.n, : U.shape[1]] -= MB @ U
+                matrices["MB"].append(MB)
+                matrices["U"].append(U)
+            bounds = [spec.limits.at(0.0) for spec in specs]
+            self.u_low = np.stack([lo for lo, _ in bounds], axis=-1)          # (m, N)
+            self.u_high = np.stack([hi for _, hi in bounds], axis=-1)
         self._matrices = {name: np.ascontiguousarray(np.stack(mats, axis=-1))
                           for name, mats in matrices.items()}
         self._gathered = {}
-        self.law_maps = [control_rows(loop.law, loop.Wz, loop.Wy, loop.q) for loop in self.loops]
         self.nonlinearity = (_Nonlinearity(first.model.nonlinearity, first.n, first.model.k)
                              if has_g else None)
         self._transform_groups()
@@ -312,6 +333,10 @@ class BatchLoop:
         picked = parts.picked
         columns = [w, y] + ([parts.sample] if self.l else [])
         lin = _matvec(picked["H"], np.concatenate(columns, axis=0))      # (size, rows)
+        if self.limited:  # the plant receives sat(u), clipped per case (issue 19)
+            demand = _matvec(picked["U"], np.concatenate([w, y], axis=0))   # (m, rows)
+            lo, hi = self.u_low[:, parts.cases], self.u_high[:, parts.cases]
+            lin[:n] += _matvec(picked["MB"], np.minimum(np.maximum(demand, lo), hi))
         x = None
         if self.nonlinearity is not None:
             x = _matvec(picked["W"], np.concatenate([w[:nz], y], axis=0))  # (n, rows)
@@ -346,6 +371,12 @@ class BatchLoop:
         dt_deps, dlogp = self._per_transform(lambda phi, data, e, tt: phi.curvature(e, tt, data),
                                              parts, np.ascontiguousarray(w[nz:n]), t)
         H = picked["H"]
+        if self.limited:  # d sat(u)/du = 1 where the limit is not active, 0 where it is
+            U = picked["U"]
+            demand = _matvec(U, np.concatenate([w, y], axis=0))
+            active = ((demand > self.u_low[:, cases]) & (demand < self.u_high[:, cases]))
+            H = H[:, : size + v].copy()
+            H[:n] += np.einsum("imr,mjr->ijr", picked["MB"] * active[None], U)
         J = H[:, :size].copy()                                          # (size, size, rows)
         J[:, nz:n] += H[:, size:size + v] * p[None]
         if x is not None:
@@ -361,6 +392,13 @@ class BatchLoop:
         diagonal = np.arange(v)
         J[nz + diagonal, nz + diagonal] -= dt_deps + rate * dlogp
         return J.transpose(2, 0, 1)
+
+    def applied(self, u, cases):
+        """``sat(u)`` of ``(r, m, M)`` demands of the cases `cases`: what the plants received."""
+        if not self.limited:
+            return u
+        lo, hi = self.u_low[:, cases].T[:, :, None], self.u_high[:, cases].T[:, :, None]
+        return np.minimum(np.maximum(u, lo), hi)
 
     def event(self, limits):
         """Exit event ``limit - |eps|`` per channel (terminal, direction -1): the verdict's test."""
@@ -454,8 +492,8 @@ def _complete_outcomes(loop, phi, solution, rows):
     y, margin = phi.output_and_margin(eps, solution.t)
     U = np.stack([loop.law_maps[i] for i in rows.tolist()])             # (r, m, size + v)
     size = w.shape[1]
-    u = (np.einsum("rmk,rkt->rmt", U[:, :, :size], w)
-         + np.einsum("rmk,rkt->rmt", U[:, :, size:], y))                # (r, m, M)
+    u = loop.applied((np.einsum("rmk,rkt->rmt", U[:, :, :size], w)
+                      + np.einsum("rmk,rkt->rmt", U[:, :, size:], y)), rows)   # (r, m, M)
     Wz = np.stack([loop.loops[i].Wz for i in rows.tolist()])            # (r, n, nz)
     Wy = np.stack([loop.loops[i].Wy for i in rows.tolist()])            # (r, n, v)
     x = np.einsum("rnk,rkt->rnt", Wz, w[:, :nz]) + np.einsum("rnk,rkt->rnt", Wy, y)
@@ -503,8 +541,8 @@ def _dense_extrema(loop, phi, t, w, rows, U, series):
         y = phi.phi(flat, times).reshape(loop.v, 3 * r, P).transpose(1, 0, 2)
         margin = phi.margin(flat, times).reshape(loop.v, 3 * r, P).min(axis=0)
         Uc = U[case]
-        u = (np.einsum("rmk,rkt->rmt", Uc[:, :, :size], states)
-             + np.einsum("rmk,rkt->rmt", Uc[:, :, size:], y))
+        u = loop.applied(np.einsum("rmk,rkt->rmt", Uc[:, :, :size], states)
+                         + np.einsum("rmk,rkt->rmt", Uc[:, :, size:], y), rows[case])
         values = [margin, -np.abs(eps).max(axis=1),
                   -np.abs(u).max(axis=1) if u.shape[1] else np.zeros((3 * r, P))]
     for j in np.flatnonzero(landed & np.all(np.isfinite(states[:, :, -1]), axis=1)).tolist():
@@ -554,7 +592,7 @@ def _case_outcome(loop, i, solution, limit):
                 f"{solution.message[i]}")
     eps = w[loop.nz:loop.n]
     y = fused.phi.phi(eps, t)
-    u = loop.law_maps[i] @ np.vstack([w, y])
+    u = loop.applied((loop.law_maps[i] @ np.vstack([w, y]))[None], np.array([i]))[0]
     channel = None if exit_time is None else exit_channel(eps[:, -1], limit)
     x = fused.Wz @ w[:loop.nz] + fused.Wy @ y
     return outcome(fused.phi.margin(eps, t), u, eps, exit_time, channel, x)

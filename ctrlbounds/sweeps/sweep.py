@@ -76,7 +76,7 @@ from ..simulation.signals import Signal, as_signal
 from ..simulation.options import SimulationOptions
 from ..simulation.simulate import DEFAULTS, initial_output, initial_states, simulate
 from ..simulation.verdict import check_initial
-from .batch_loop import SOLVERS, group_key, outcome_of, run_group
+from .batch_loop import SOLVERS, batchable, group_key, outcome_of, run_group
 from .checkpoint import Checkpoint, fingerprint
 from .hypotheses import HypothesisChecks, check_cases
 from .result import SweepInterrupted, SweepResult
@@ -148,7 +148,7 @@ def _run_chunk(build, rows, T, f, options, callback=None):
         spec = clsys.spec
         if spec.fusable:
             blocks[i] = (spec.model, spec.law, spec.transform)
-        if spec.fusable and options.solver.method in SOLVERS and options.noise is None:
+        if batchable(spec) and options.solver.method in SOLVERS and options.noise is None:
             groups.setdefault(group_key(spec), []).append((i, clsys, x0))
         else:
             out[i] = _simulate_one(clsys, x0, T, f, options)
