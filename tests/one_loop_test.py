@@ -458,7 +458,7 @@ def test_closed_form_does_not_miss_a_bound_moving_between_knots():
     continuous = cb.simulate(cb.closed_loop(plant, phi, zero_gain()), T, x0=[0.0],
                              on_exit="return")
     np.testing.assert_allclose(continuous.t_exit, q * np.arcsin(np.sqrt(2 / 3)) / np.pi,
-                               rtol=1e-9)
+                               rtol=0, atol=1e-8)
     sampled = cb.simulate(cb.closed_loop(plant, phi, cb.sampled(zero_gain(), h)), T, x0=[0.0],
                           on_exit="return")
     assert sampled.inside is False
