@@ -539,3 +539,21 @@ def test_largest_sample_period_default_solver_and_radau_agree():
     assert np.isfinite(found[0].value) and "solver failure" not in found[0].note
     assert found[0].value == found[1].value and found[0].bracket == found[1].bracket
     assert 0.04 <= found[0].value < 0.08
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "the batch path re-integrates only about the output time where the samples are "
+    "extreme (here [1.2, 2.4], across the step at 2.2), never between the solver's steps: "
+    "the true minimum of the margin is at t=1.088 and the peak of |u| at 0.870; on 6 output "
+    "times over [0, 3] cb.sweep gives min_margin 0.17771 and max_abs_u 1.5952 where "
+    "cb.simulate (any grid) gives 0.0049452 and 4.76629"))
+def test_sweep_extrema_with_a_stepping_disturbance():
+    clsys, x0 = example5()
+    f = cb.PiecewiseConstant([0.0, 0.6, 1.1, 2.2], [0.0, 2.0, -1.0, 0.5])
+    T = np.linspace(0, 3, 6)
+    row = cb.sweep(example5, {"z": [0.0]}, T, f=f, n=1, sampler="grid", progress=False,
+                   **TIGHT).to_pandas().iloc[0]
+    coarse = cb.simulate(clsys, T, x0=x0, f=f, **TIGHT)
+    assert row["path"] == "batch"
+    np.testing.assert_allclose(row["min_margin"], coarse.min_margin, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(row["max_abs_u"], coarse.max_abs_u, rtol=0, atol=1e-7)
