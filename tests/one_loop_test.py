@@ -351,6 +351,19 @@ def test_sweep_decides_a_leaving_case_on_the_batch_path():
     assert sweep_one("leaving").iloc[0]["path"] == "batch"
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "_Runner._refine re-integrates the two steps about the largest |eps|, which on a "
+    "leaving run are the last accepted step and the exit point, 1 ulp apart "
+    "(1.1794431563799632 to 1.1794431563799634): LSODA warns 'Illegal input detected "
+    "(internal error)' on every exit of the default method; only `t[hi] > t[lo]` is checked"))
+def test_a_leaving_run_gives_no_solver_warning():
+    a, k, x0 = LOOPS["leaving"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        resp = run_variant("matrix", a, k, x0)
+    assert resp.inside is False
+
+
 # -- 5. min_margin and the peaks against a dense reference -------------------------------------
 def duffing_loop():
     """A forced Duffing oscillator under ``u = -2 tanh(eps)``, corridor (-0.3, 1.7)."""
