@@ -355,7 +355,7 @@ def test_sweep_decides_a_leaving_case_on_the_batch_path():
     "_Runner._refine re-integrates the two steps about the largest |eps|, which on a "
     "leaving run are the last accepted step and the exit point, 1 ulp apart "
     "(1.1794431563799632 to 1.1794431563799634): LSODA warns 'Illegal input detected "
-    "(internal error)' on every exit of the default method; only `t[hi] > t[lo]` is checked"))
+    "(internal error)' whenever the last step ends 1 ulp before the exit; only `t[hi] > t[lo]` is checked"))
 def test_a_leaving_run_gives_no_solver_warning():
     a, k, x0 = LOOPS["leaving"]
     with warnings.catch_warnings():
