@@ -46,7 +46,7 @@ H = 0.08  # the issue's sampling period
 
 
 def issue_oscillator(peak=1.5, offset=0.0):
-    """The issue's loop: ``x'' = -w^2 x``, ``y = x' (+ offset)``, period h/8, y(0) = offset + 0.5."""
+    """The issue's loop: ``x'' = -w^2 x``, ``y = x' + offset``, period h/8, y(0) = offset + 0.5."""
     w = 2 * np.pi / (H / 8)
     plant = cb.linear_plant([[0, 1, 0], [-w * w, 0, 0], [0, 0, 0]], [[0], [1], [0]],
                             [[0, 1, 1]], D=[[0], [1], [0]])
@@ -56,7 +56,7 @@ def issue_oscillator(peak=1.5, offset=0.0):
 
 
 def test_issue_missed_exit_on_the_sampled_path():
-    """The issue's code, verbatim: inside=True on 142ea30; the unsampled loop leaves at 6.2053e-4."""
+    """The issue's code: inside=True on 142ea30; the unsampled loop leaves at 6.2053e-4."""
     h = 0.08
     w = 2 * np.pi / (h / 8)
     x10 = -np.sqrt(1.5 ** 2 - 0.25) / w
@@ -144,7 +144,7 @@ def test_issue_rounded_breakpoints_do_not_crash_lsoda(case):
 
 # -- 2. a family of oscillators leaving between check points ---------------------------------
 def oscillator_exit(w, x0, b, L, offset, t_max):
-    """First ``t > 0`` with ``y = offset +- 1`` for ``x1' = x2, x2' = -w^2 x1 + b``, ``y = L x + offset``.
+    """First ``t > 0`` with ``|L x| = 1`` for ``x1' = x2, x2' = -w^2 x1 + b`` (y = L x + offset).
 
     Closed form ``x1 = b/w^2 + (x1(0) - b/w^2) cos wt + x2(0)/w sin wt``; the
     root bracketed on a fine grid, then brentq to 1e-16.
@@ -165,7 +165,7 @@ def oscillator_exit(w, x0, b, L, offset, t_max):
 
 
 def oscillator_loop(divisor, output, kind, offset):
-    """``x'' = -w^2 x + u`` of period ``h / divisor``, ``y = x'`` or ``x``, plus a constant state = offset."""
+    """``x'' = -w^2 x + u``, period ``h / divisor``, ``y = x'`` or ``x``, plus a constant state."""
     w = 2 * np.pi / (H / divisor)
     L = [0.0, 1.0] if output == "velocity" else [1.0, 0.0]
     if kind == "matrix":
@@ -355,7 +355,8 @@ def test_sweep_decides_a_leaving_case_on_the_batch_path():
     "_Runner._refine re-integrates the two steps about the largest |eps|, which on a "
     "leaving run are the last accepted step and the exit point, 1 ulp apart "
     "(1.1794431563799632 to 1.1794431563799634): LSODA warns 'Illegal input detected "
-    "(internal error)' whenever the last step ends 1 ulp before the exit; only `t[hi] > t[lo]` is checked"))
+    "(internal error)' whenever the last step ends 1 ulp before the exit; only "
+    "`t[hi] > t[lo]` is checked"))
 def test_a_leaving_run_gives_no_solver_warning():
     a, k, x0 = LOOPS["leaving"]
     with warnings.catch_warnings():
@@ -511,7 +512,8 @@ def test_solver_failure_and_outcome_pickle_round_trip():
     failure = SolverFailure(0.3, 0.41, "Unexpected istate in LSODA")
     again = pickle.loads(pickle.dumps(failure))
     assert type(again) is SolverFailure and isinstance(again, RuntimeError)
-    assert (again.t, again.relative_margin, again.reason) == (0.3, 0.41, "Unexpected istate in LSODA")
+    assert (again.t, again.relative_margin) == (0.3, 0.41)
+    assert again.reason == "Unexpected istate in LSODA"
     assert str(again) == str(failure)
     outcome = Outcome(False, 1e-14, 3.0, 32.2, 0.62, 1, 2.5)
     assert pickle.loads(pickle.dumps(outcome)) == outcome
@@ -528,7 +530,8 @@ def test_tiny_sampling_period_is_refused_quickly(kind):
     else:
         plant = ct.nlsys(lambda t, x, u, p: [-x[0] + u[0]], lambda t, x, u, p: [x[0]], states=1,
                          inputs=["u[0]"], outputs=["y[0]"], name="plant")
-    clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(-1, 1)), cb.sampled(zero_gain(), 1e-9))
+    clsys = cb.closed_loop(plant, cb.eps_transform(cb.Corridor(-1, 1)),
+                           cb.sampled(zero_gain(), 1e-9))
     started = time.perf_counter()
     with pytest.raises(ValueError, match=r"h=1e-09 .*max_steps=500000"):
         cb.simulate(clsys, 1.0, x0=[0.0])
