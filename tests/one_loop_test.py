@@ -231,12 +231,6 @@ def test_restarts_a_few_ulps_apart_under_every_method(method, sampled):
         np.testing.assert_allclose(resp.min_margin, exact.min_margin, rtol=0, atol=1e-6)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the trajectory-extrema refinement re-integrates from an output time that was snapped "
-    "onto a merged restart but kept its own time: kink at 0.3+2ulp and step at 0.3+3ulp merge "
-    "to 0.3000000000000001, the output time 0.30000000000000004 is attributed to the piece "
-    "that starts there, and _Runner._refine asks LSODA for the 1-ulp span "
-    "[0.30000000000000004, 0.3000000000000001]: 'lsoda: Illegal input detected'"))
 def test_merged_restarts_give_no_solver_warning():
     clsys, f = ulp_loop(nudge(0.3, 2), nudge(0.3, 3), sampled=False)
     with warnings.catch_warnings():
@@ -351,12 +345,6 @@ def test_sweep_decides_a_leaving_case_on_the_batch_path():
     assert sweep_one("leaving").iloc[0]["path"] == "batch"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "_Runner._refine re-integrates the two steps about the largest |eps|, which on a "
-    "leaving run are the last accepted step and the exit point, 1 ulp apart "
-    "(1.1794431563799632 to 1.1794431563799634): LSODA warns 'Illegal input detected "
-    "(internal error)' whenever the last step ends 1 ulp before the exit; only "
-    "`t[hi] > t[lo]` is checked"))
 def test_a_leaving_run_gives_no_solver_warning():
     a, k, x0 = LOOPS["leaving"]
     with warnings.catch_warnings():

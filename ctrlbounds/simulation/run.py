@@ -458,7 +458,7 @@ class _Runner:
         k = owner[i]
         lo = i - 1 if i > 0 and owner[i - 1] == k else i
         hi = i + 1 if i + 1 < t.size and owner[i + 1] == k else i
-        if not t[hi] > t[lo]:
+        if not t[hi] - t[lo] > merge_tolerance(t[hi]):  # steps a few ulps long: nothing between
             return None
         piece, options = self.pieces[k], self.options
         grid = np.linspace(t[lo], t[hi], REFINE_POINTS)
