@@ -444,16 +444,12 @@ def test_sampled_closed_form_min_margin_between_knots(periods):
     np.testing.assert_allclose(resp.min_margin, 0.5, rtol=0, atol=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the closed form's proof takes the bounds' slopes as twice their larger knot value; a "
-    "lower bound -1 + 1.5 sin^2(pi t/(h/8)) is flat at every knot and rises to 0.5 between "
-    "them: the sampled matrix path reports inside=True, min_margin=1.0, while the unsampled "
-    "loop and the sampled functions path leave at t=0.0030408670812"))
 def test_closed_form_does_not_miss_a_bound_moving_between_knots():
     h = 0.08
     q = h / 8
     corridor = cb.Corridor(lambda t: -1 + 1.5 * np.sin(np.pi * t / q) ** 2, 1.0,
-                           dlower=lambda t: 1.5 * np.pi / q * np.sin(2 * np.pi * t / q))
+                           dlower=lambda t: 1.5 * np.pi / q * np.sin(2 * np.pi * t / q),
+                           check_times=np.linspace(0.0, 0.8, 8001) + q / 7)
     phi = cb.eps_transform(corridor)
     plant = cb.linear_plant([[0.0]], [[1.0]], [[1.0]])
     T = np.linspace(0, 0.8, 81)

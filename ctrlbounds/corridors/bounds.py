@@ -204,6 +204,25 @@ class Bound(abc.ABC):
     def derivative(self, t):
         """Return ``dg/dt``, shape ``(size,) + shape(t)``."""
 
+    def slope_bound(self, t0, t1):
+        """An upper bound of ``|dg/dt|`` on each interval ``[t0_k, t1_k]``, or None.
+
+        Parameters
+        ----------
+        t0, t1 : ndarray, shape (K,)
+            Interval ends, ``t0 <= t1``, with no kink of ``g`` inside.
+
+        Returns
+        -------
+        ndarray or None
+            ``(size, K)``; None when the bound cannot say (the default:
+            a user's function of time).  The sampled closed form of
+            :mod:`ctrlbounds.simulation.closed_form` proves an output inside
+            between two knots only with it; without it every hold interval
+            is integrated by the event stepper.
+        """
+        return None
+
     def breakpoints(self, t0, t1):
         """Return the kinks of ``g`` in the open interval ``(t0, t1)``.
 
@@ -321,6 +340,9 @@ class Constant(Bound):
 
     def declared_parts(self):
         return ()
+
+    def slope_bound(self, t0, t1):
+        return np.zeros((self.size, np.size(t0)))
 
     def value(self, t):
         t = _as_time(t)
@@ -574,6 +596,10 @@ class Interpolated(Bound):
         slope = self.slopes[:, k]
         return self.anchor_values[:, k] + slope * (t - self.anchor_times[k]), slope
 
+    def slope_bound(self, t0, t1):
+        # the slope is constant between kinks: the larger of the two ends' slopes
+        return np.maximum(np.abs(self.derivative(t0)), np.abs(self.derivative(t1)))
+
     def value(self, t):
         return self.jet(t)[0]
 
@@ -620,6 +646,10 @@ class Stacked(Bound):
 
     def declared_parts(self):
         return tuple(q for p in self.parts for q in p.declared_parts())
+
+    def slope_bound(self, t0, t1):
+        parts = [p.slope_bound(t0, t1) for p in self.parts]
+        return None if any(b is None for b in parts) else np.concatenate(parts, axis=0)
 
     def value(self, t):
         return np.concatenate([p.value(t) for p in self.parts], axis=0)
@@ -694,6 +724,12 @@ class Sum(Bound):
             total = total + getattr(term, method)(t)
         return np.broadcast_to(total, (self.size,) + np.shape(t)).copy()
 
+    def slope_bound(self, t0, t1):
+        parts = [term.slope_bound(t0, t1) for term in self.terms]
+        if any(b is None for b in parts):
+            return None
+        return np.broadcast_to(sum(parts), (self.size, np.size(t0))).copy()
+
     def value(self, t):
         return self._add("value", t)
 
@@ -763,6 +799,10 @@ class Scaled(Bound):
 
     def declared_parts(self):
         return self.bound.declared_parts()
+
+    def slope_bound(self, t0, t1):
+        inner = self.bound.slope_bound(t0, t1)
+        return None if inner is None else abs(self.factor) * inner
 
     def value(self, t):
         return self.factor * self.bound.value(t)
@@ -898,6 +938,20 @@ class Piecewise(Bound):
                     f"; declare the join a kink (kinks=[{float(tb)!r}] or kinks=True) if it is one")
                 raise ValueError(f"Piecewise bound is not C1 at t={float(tb)!r}: {jump}{hint}")
 
+    def slope_bound(self, t0, t1):
+        # the pieces that hold somewhere on [t0, t1]: the larger of their bounds
+        parts = [piece.slope_bound(t0, t1) for piece in self.pieces]
+        if any(b is None for b in parts):
+            return None
+        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+        starts = np.concatenate([[-np.inf], self.breaks])
+        ends = np.concatenate([self.breaks, [np.inf]])
+        out = np.zeros((self.size, t0.size))
+        for bound, a, b in zip(parts, starts, ends):
+            holds = (t1 >= a) & (t0 < b)
+            out = np.where(holds[None], np.maximum(out, bound), out)
+        return out
+
     def breakpoints(self, t0, t1):
         t0, t1 = _interval(t0, t1)
         edges = np.concatenate(([t0], np.clip(self.breaks, t0, t1), [t1]))
@@ -947,6 +1001,10 @@ class SignSwitched(Bound):
         g, dg = self.g.jet(t)
         factor = np.where(g > 0, self.c_pos, self.c_neg)
         return factor * g, factor * dg
+
+    def slope_bound(self, t0, t1):
+        inner = self.g.slope_bound(t0, t1)
+        return None if inner is None else max(abs(self.c_pos), abs(self.c_neg)) * inner
 
     def value(self, t):
         return self.jet(t)[0]

@@ -251,6 +251,18 @@ class Corridor:
 
         return broadcast
 
+    def slope_bound(self, t0, t1):
+        """``(lower, upper)`` bounds of ``|dlower/dt|``, ``|dupper/dt|`` on intervals, or None.
+
+        :meth:`Bound.slope_bound` of the two bounds, each ``(v, K)``; None
+        when either cannot say.
+        """
+        low, high = self._lower.slope_bound(t0, t1), self._upper.slope_bound(t0, t1)
+        if low is None or high is None:
+            return None
+        shape = (self.v, np.size(t0))
+        return np.broadcast_to(low, shape), np.broadcast_to(high, shape)
+
     @property
     def bounds(self):
         """The two bounds ``(lower, upper)``, each a ``Bound``."""

@@ -70,6 +70,12 @@ class _ExpDecay(Bound):
 
         return jet
 
+    def slope_bound(self, t0, t1):
+        # |g'| = |k a| e^(-k t) is monotone in t: the larger of its two ends
+        ends = np.maximum(np.exp(-self.k * np.asarray(t0, dtype=float)),
+                          np.exp(-self.k * np.asarray(t1, dtype=float)))
+        return (abs(self.k * self.a) * ends)[np.newaxis]
+
     def __repr__(self):
         return f"exp_decay({self.a!r}, {self.k!r}, {self.c!r})"
 
@@ -80,6 +86,9 @@ class _Sinusoid(Bound):
 
     def declared_parts(self):
         return ()
+
+    def slope_bound(self, t0, t1):
+        return np.full((1, np.size(t0)), abs(self.a * self.w))  # |a w|, everywhere
 
     def value(self, t):
         t = np.asarray(t, dtype=float)

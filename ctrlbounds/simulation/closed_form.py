@@ -15,9 +15,12 @@ The knots are samples, not a check: between two knots ``a < b`` (length
 ``d``) the run uses them only where :meth:`HeldLinear.proven` shows that
 the output cannot reach a bound.  With ``f`` constant on ``[a, b]``,
 ``x'(a + s) = e^{A s} x'(a)``, so ``|y_k'| <= |L_k| e^{mu d} |x'(a)|`` with
-``mu`` the logarithmic norm of ``A`` (an exact bound); the bounds' slopes are
-taken as twice the larger of their two knot values (the bounds are C1; this
-is the one assumption).  With ``S`` the sum of the two slope bounds, the
+``mu`` the logarithmic norm of ``A`` (an exact bound), and the bounds'
+slopes by :meth:`~ctrlbounds.Corridor.slope_bound` (exact for the library's
+shapes: constants, the exponential funnel, sinusoids, interpolated
+references between their kinks, and their sums, scalings and pieces; a
+user's :class:`~ctrlbounds.FunctionBound` gives none, and then nothing is
+proven).  With ``S`` the sum of the two slope bounds, the
 margin ``m`` satisfies ``m(t) >= (m(a) + m(b) - d S) / 2`` on the interval;
 where that exceeds ``exit_margin`` widths the interval is proven inside.
 Every hold interval with a knot interval not proven is integrated again by
@@ -114,7 +117,7 @@ class HeldLinear:
         """
         a, b = knots[:-1], knots[1:]
         d = b - a
-        lo, up, dlo, dup = self.corridor.evaluate(knots)
+        lo, up = self.corridor.lower(knots), self.corridor.upper(knots)
         Y = X @ self.L.T                                                        # (K+1, v)
         margin = np.minimum(Y.T - lo, up - Y.T)                                 # (v, K+1)
         width = np.minimum((up - lo)[:, :-1], (up - lo)[:, 1:])
@@ -125,8 +128,10 @@ class HeldLinear:
         with np.errstate(over="ignore", invalid="ignore"):  # inf: not proven
             speed = np.linalg.norm(rate, axis=1) * np.exp(max(self.mu, 0.0) * d)  # (K,)
         y_slope = self.row_norms[:, None] * speed[None]                         # (v, K)
-        b_slope = 2.0 * np.maximum(np.maximum(np.abs(dlo[:, :-1]), np.abs(dlo[:, 1:])),
-                                   np.maximum(np.abs(dup[:, :-1]), np.abs(dup[:, 1:])))
+        slopes = self.corridor.slope_bound(a, b)
+        if slopes is None:  # a bound that cannot bound its slope: nothing is proven
+            return np.zeros(d.size, dtype=bool)
+        b_slope = np.maximum(slopes[0], slopes[1])
         with np.errstate(over="ignore", invalid="ignore"):
             floor = margin[:, :-1] + margin[:, 1:] - d[None] * (y_slope + b_slope)
         ok = np.all(floor > 2.0 * self.exit_margin * width, axis=0)
