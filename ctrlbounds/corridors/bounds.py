@@ -205,7 +205,9 @@ class Bound(abc.ABC):
         """Return ``dg/dt``, shape ``(size,) + shape(t)``."""
 
     def slope_bound(self, t0, t1):
-        """An upper bound of ``|dg/dt|`` on each interval ``[t0_k, t1_k]``, or None.
+        """An upper bound of ``|dg/dt|`` on intervals, or None.
+
+        On each interval ``[t0_k, t1_k]``.
 
         Parameters
         ----------

@@ -252,7 +252,9 @@ class Corridor:
         return broadcast
 
     def slope_bound(self, t0, t1):
-        """``(lower, upper)`` bounds of ``|dlower/dt|``, ``|dupper/dt|`` on intervals, or None.
+        """Upper bounds of the bounds' slopes on intervals, or None.
+
+        ``(lower, upper)`` bounds of ``|dlower/dt|`` and ``|dupper/dt|``.
 
         :meth:`Bound.slope_bound` of the two bounds, each ``(v, K)``; None
         when either cannot say.
