@@ -410,11 +410,6 @@ def test_simulate_extrema_of_a_matrix_loop_against_a_dense_grid():
                          np.max(np.abs(dense.outputs["eps[0]"])))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the batch path's extrema (_dense_extrema: 32 fixed RK4 steps over the two output "
-    "intervals about the extreme sample, used when they land within 1e-6) are off by ~1e-6: "
-    "min_margin 0.1900559165 vs 0.1900548372 dense (+1.1e-6), max_abs_u 2.6596504 vs "
-    "2.6596447 (+5.6e-6), max_abs_eps 2.2537327 vs 2.2537392 (-6.5e-6)"))
 def test_sweep_extrema_of_a_matrix_loop_against_a_dense_grid():
     clsys, x0 = example5()
     f = lambda t: np.sin(3 * t)  # noqa: E731
@@ -541,12 +536,6 @@ def test_largest_sample_period_default_solver_and_radau_agree():
     assert 0.04 <= found[0].value < 0.08
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the batch path re-integrates only about the output time where the samples are "
-    "extreme (here [1.2, 2.4], across the step at 2.2), never between the solver's steps: "
-    "the true minimum of the margin is at t=1.088 and the peak of |u| at 0.870; on 6 output "
-    "times over [0, 3] cb.sweep gives min_margin 0.17771 and max_abs_u 1.5952 where "
-    "cb.simulate (any grid) gives 0.0049452 and 4.76629"))
 def test_sweep_extrema_with_a_stepping_disturbance():
     clsys, x0 = example5()
     f = cb.PiecewiseConstant([0.0, 0.6, 1.1, 2.2], [0.0, 2.0, -1.0, 0.5])

@@ -122,6 +122,7 @@ class Problem:
     atol: object  # float or (d,) array
     max_step: float
     first_step: Optional[float]
+    observe: Optional[Callable] = None  # observe(cases, t_old, y_old, t_new, y_new)
 
 
 class State:
@@ -397,12 +398,14 @@ def drive(problem, state, start, attempt, callback=None):
 
 
 def validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event, max_step,
-              first_step):
+              first_step, observe=None):
     """Check the arguments of :func:`solve_batch`; return ``(Problem, y0)``."""
     if not callable(rhs):
         raise TypeError(f"rhs must be callable, got {rhs!r}")
     if event is not None and not callable(event):
         raise TypeError(f"event must be callable or None, got {event!r}")
+    if observe is not None and not callable(observe):
+        raise TypeError(f"observe must be callable or None, got {observe!r}")
     t0, t1 = _check_span(t_span)
     y0 = _check_y0(y0)
     bps = _check_breakpoints(breakpoints, t0, t1)
@@ -412,7 +415,7 @@ def validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event, max_step,
         rhs=rhs, event=event, t0=t0, bounds=bounds, limits=limits,
         t_eval=_check_t_eval(t_eval, t0, t1), rtol=_check_rtol(rtol),
         atol=_check_atol(atol, y0.shape[1]), max_step=_check_max_step(max_step),
-        first_step=_check_first_step(first_step, t1 - t0),
+        first_step=_check_first_step(first_step, t1 - t0), observe=observe,
     ), y0
 
 
@@ -509,6 +512,10 @@ def record_step(problem, state, cases, interp, t_new, y_new):
     if problem.event is not None:
         t_stop = handle_events(problem, state, cases, interp, t_new, y_new)
     write_outputs(problem, state, cases, interp, t_stop)
+    if problem.observe is not None:  # the accepted steps of the cases that go on
+        going = state.active[cases]
+        problem.observe(cases[going], state.t[cases[going]], state.y[cases[going]],
+                        t_new[going], y_new[going])
 
 
 def end_segments(problem, state, cases, t_new):

@@ -525,7 +525,7 @@ def _restart(problem, state, cases):
 # -- entry point -------------------------------------------------------------------------
 def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoints=None,
                       event=None, max_step=np.inf, first_step=None, jac=None, stages=7,
-                      callback=None):
+                      callback=None, observe=None):
     """Integrate ``N`` independent stiff ODE cases together with Radau IIA.
 
     Same arguments, conventions and result as
@@ -576,6 +576,9 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
     callback : callable, optional
         ``callback(done)`` after every lockstep iteration with the number of
         cases that have stopped (for a progress bar).
+    observe : callable, optional
+        ``observe(cases, t_old, y_old, t_new, y_new)`` after every accepted
+        step of the cases that go on (the sweeps find their extrema there).
 
     Returns
     -------
@@ -600,7 +603,7 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
     if stages not in (3, 5, 7):
         raise ValueError(f"stages must be 3, 5 or 7, got {stages!r}")
     problem, y0 = _driver.validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event,
-                                max_step, first_step)
+                                max_step, first_step, observe)
     rtol_min = float(np.min(problem.rtol))
     problem = _Problem(**{f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)},
                        jac=jac, tableau=radau_tableau(stages),

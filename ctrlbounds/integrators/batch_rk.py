@@ -178,7 +178,7 @@ def _accept(problem, state, cases, t_new, h, y_new, K):
 
 
 def solve_batch(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoints=None,
-                event=None, max_step=np.inf, first_step=None, callback=None):
+                event=None, max_step=np.inf, first_step=None, callback=None, observe=None):
     """Integrate ``N`` independent ODE cases together with Dormand-Prince 5(4).
 
     Each case ``i`` solves ``x_i' = rhs(t, x_i)`` from ``y0[i]`` with its own
@@ -238,6 +238,9 @@ def solve_batch(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoints=No
     callback : callable, optional
         ``callback(done)`` after every lockstep iteration with the number of
         cases that have stopped (for a progress bar).
+    observe : callable, optional
+        ``observe(cases, t_old, y_old, t_new, y_new)`` after every accepted
+        step of the cases that go on (the sweeps find their extrema there).
 
     Returns
     -------
@@ -279,6 +282,6 @@ def solve_batch(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoints=No
     ([1.0, 0.5], [1, 1])
     """
     problem, y0 = _driver.validate(rhs, t_span, y0, t_eval, rtol, atol, breakpoints, event,
-                            max_step, first_step)
+                            max_step, first_step, observe)
     return _driver.drive(problem, _driver.State(problem, y0), _driver.start_segments,
                          _attempt_steps, callback)

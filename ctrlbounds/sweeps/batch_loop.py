@@ -450,15 +450,16 @@ def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callbac
     loop = BatchLoop(specs, signal)
     limits = loop.exit_limits(T[0], exit_margin)
     cuts = restart_schedule(T[0], T[-1], [signal] + [phi.corridor for phi in loop.phis])
+    observed = StepExtrema(loop)
     solution = SOLVERS[method](
         loop, (T[0], T[-1]), loop.initial_states(x0s, T[0]), t_eval=T, rtol=rtol,
-        atol=atol, breakpoints=cuts, event=loop.event(limits),
+        atol=atol, breakpoints=cuts, event=loop.event(limits), observe=observed,
         **({"jac": loop.jacobian, "callback": callback} if method == "Radau" else {}),
     )
-    return _outcomes(loop, solution, limits)
+    return _outcomes(loop, solution, limits, observed)
 
 
-def _outcomes(loop, solution, limits):
+def _outcomes(loop, solution, limits, observed=None):
     """Per-case outcomes from the batch solution, computed as ``cb.simulate`` does.
 
     The samples of a case are its output times before it stopped, plus the
@@ -474,13 +475,14 @@ def _outcomes(loop, solution, limits):
         mine = complete[loop.owner[complete] == k]
         # Blocks of cases keep the temporaries small (cache- and allocator-friendly).
         for rows in np.array_split(mine, max(1, -(-mine.size // _OUTCOME_BLOCK))):
-            for i, outcome in zip(rows.tolist(), _complete_outcomes(loop, phi, solution, rows)):
+            for i, outcome in zip(rows.tolist(),
+                                  _complete_outcomes(loop, phi, solution, rows, observed)):
                 outcomes[i] = outcome
     return [outcome if outcome is not None else _case_outcome(loop, i, solution, limits[i])
             for i, outcome in enumerate(outcomes)]
 
 
-def _complete_outcomes(loop, phi, solution, rows):
+def _complete_outcomes(loop, phi, solution, rows, observed=None):
     """Outcomes of the cases `rows` (one transform, every output time), vectorized."""
     if rows.size == 0:
         return []
@@ -497,57 +499,116 @@ def _complete_outcomes(loop, phi, solution, rows):
     Wz = np.stack([loop.loops[i].Wz for i in rows.tolist()])            # (r, n, nz)
     Wy = np.stack([loop.loops[i].Wy for i in rows.tolist()])            # (r, n, v)
     x = np.einsum("rnk,rkt->rnt", Wz, w[:, :nz]) + np.einsum("rnk,rkt->rnt", Wy, y)
-    extrema = _dense_extrema(loop, phi, solution.t, w, rows, U,
+    extrema = _dense_extrema(loop, solution.t, w, rows,
                              (margin.min(axis=1), np.abs(eps).max(axis=1),
-                              np.abs(u).max(axis=1) if u.shape[1] else np.zeros(margin[:, 0].shape)))
+                              np.abs(u).max(axis=1) if u.shape[1] else np.zeros(margin[:, 0].shape)),
+                             observed)
     return [outcome(margin[r], u[r], eps[r], None, None, x[r], extrema=extrema[r])
             for r in range(rows.size)]
 
 
-#: Steps of the dense re-integration about a sample where a case is extreme.
+#: Steps of each level of the dense re-integration about a case's extreme.
 _DENSE_STEPS = 32
 
 
-def _dense_extrema(loop, phi, t, w, rows, U, series):
+class StepExtrema:
+    """The extremes of every case at the batch solver's accepted steps, and the steps about them.
+
+    The batch path's counterpart of the scalar runner's accepted steps
+    (:mod:`ctrlbounds.simulation.run`): called after every accepted step
+    (the solvers' ``observe``), it keeps per case and per quantity (the
+    smallest margin, the largest ``|eps|``, the largest ``|u|``) the best
+    value at a step's end, the step's start (time and state) and the end of
+    the step after it, the interval where :func:`_dense_extrema` looks.
+    """
+
+    def __init__(self, loop):
+        N, d = len(loop.loops), loop.size
+        self.loop = loop
+        self.best = np.full((3, N), np.inf)
+        self.t_lo, self.t_hi = np.full((3, N), np.nan), np.full((3, N), np.nan)
+        self.w_lo, self.w_hi = np.full((3, N, d), np.nan), np.full((3, N, d), np.nan)
+        self.pending = np.zeros((3, N), dtype=bool)
+
+    def __call__(self, cases, t_old, y_old, t_new, y_new):
+        if cases.size == 0:
+            return
+        values = _measure(self.loop, y_new[:, :, None], t_new[:, None], cases)[..., 0]  # (3, r)
+        for k in range(3):
+            wait = self.pending[k, cases]
+            done = cases[wait]
+            self.t_hi[k, done], self.w_hi[k, done] = t_new[wait], y_new[wait]
+            self.pending[k, done] = False
+            better = values[k] < self.best[k, cases]
+            hit = cases[better]
+            self.best[k, hit] = values[k][better]
+            self.t_lo[k, hit], self.w_lo[k, hit] = t_old[better], y_old[better]
+            self.t_hi[k, hit], self.w_hi[k, hit] = t_new[better], y_new[better]
+            self.pending[k, hit] = True
+
+
+def _measure(loop, states, times, cases):
+    """``(margin, -|eps|, -|u|)`` minimised forms on dense states ``(r, d, P)`` at ``(r, P)``."""
+    nz, n, size, v = loop.nz, loop.n, loop.size, loop.v
+    r, _, P = states.shape
+    eps = states[:, nz:n]                                                    # (r, v, P)
+    y, margin = np.empty_like(eps), np.empty((r, v, P))
+    owners = loop.owner[cases]
+    with np.errstate(all="ignore"):
+        for k, phi in enumerate(loop.phis):
+            mine = np.flatnonzero(owners == k)
+            if mine.size:
+                flat = np.ascontiguousarray(eps[mine].transpose(1, 0, 2)).reshape(v, -1)
+                at = times[mine].reshape(-1)
+                y[mine] = phi.phi(flat, at).reshape(v, mine.size, P).transpose(1, 0, 2)
+                margin[mine] = phi.margin(flat, at).reshape(v, mine.size, P).transpose(1, 0, 2)
+        U = np.stack([loop.law_maps[i] for i in cases.tolist()])
+        u = loop.applied(np.einsum("rmk,rkt->rmt", U[:, :, :size], states)
+                         + np.einsum("rmk,rkt->rmt", U[:, :, size:], y), cases)
+    peak_u = np.abs(u).max(axis=1) if u.shape[1] else np.zeros((r, P))
+    return np.stack([margin.min(axis=1), -np.abs(eps).max(axis=1), -peak_u])  # (3, r, P)
+
+
+def _dense_extrema(loop, t, w, rows, series, observed=None):
     """``(min margin, max|eps|, max|u|)`` per case between the output times too.
 
     The verdict's rule (:func:`~ctrlbounds.simulation.verdict.trajectory_extrema`)
-    on the batch path: about the output time where a case is extreme, the
-    two output intervals are integrated again, all cases and the three
-    quantities at once, by classical Runge-Kutta in :data:`_DENSE_STEPS`
-    steps on the same right-hand side, and the best point is polished by a
-    parabola.  A re-integration that does not land on the solver's next
-    sample (to ``1e-6`` relative) is not used.
+    on the batch path: the extreme is taken over the output times and the
+    solver's accepted steps (`observed`, a :class:`StepExtrema`); about the
+    extreme one, the two intervals next to it are integrated again, all
+    cases and the three quantities at once, by classical Runge-Kutta in
+    :data:`_DENSE_STEPS` steps on the same right-hand side, then again in
+    as many steps about the best point, which a parabola polishes.  A
+    re-integration that does not land on the solver's own state at the
+    interval's end (to ``1e-6`` relative) is not used.
     """
     r, M = rows.size, t.size
     found = np.column_stack([series[0].min(axis=1), -series[1].max(axis=1),
                              -series[2].max(axis=1)])                        # (r, 3), minimised
-    if M < 3:
+    if M < 2:
         return [(a, -b, -c) for a, b, c in found]
-    picks = [np.argmin(series[0], axis=1), np.argmax(series[1], axis=1),
-             np.argmax(series[2], axis=1)]
-    index = np.concatenate(picks)                                           # (3r,)
-    case = np.tile(np.arange(r), 3)
+    index = np.concatenate([np.argmin(series[0], axis=1), np.argmax(series[1], axis=1),
+                            np.argmax(series[2], axis=1)])                   # (3r,)
+    quantity, case = np.repeat(np.arange(3), r), np.tile(np.arange(r), 3)
     lo, hi = np.clip(index - 1, 0, M - 1), np.clip(index + 1, 0, M - 1)
-    grid, states = _rk4(loop, t[lo], t[hi], w[case, :, lo], rows[case])     # (3r, P), (3r, d, P)
-    target = w[case, :, hi]
-    landed = np.all(np.abs(states[:, :, -1] - target) <= 1e-6 * (1.0 + np.abs(target)), axis=1)
-    nz, n, size = loop.nz, loop.n, loop.size
-    P = grid.shape[1]
-    with np.errstate(all="ignore"):
-        eps = states[:, nz:n]                                               # (3r, v, P)
-        flat = np.ascontiguousarray(eps.transpose(1, 0, 2)).reshape(loop.v, -1)
-        times = grid.reshape(-1)
-        y = phi.phi(flat, times).reshape(loop.v, 3 * r, P).transpose(1, 0, 2)
-        margin = phi.margin(flat, times).reshape(loop.v, 3 * r, P).min(axis=0)
-        Uc = U[case]
-        u = loop.applied(np.einsum("rmk,rkt->rmt", Uc[:, :, :size], states)
-                         + np.einsum("rmk,rkt->rmt", Uc[:, :, size:], y), rows[case])
-        values = [margin, -np.abs(eps).max(axis=1),
-                  -np.abs(u).max(axis=1) if u.shape[1] else np.zeros((3 * r, P))]
-    for j in np.flatnonzero(landed & np.all(np.isfinite(states[:, :, -1]), axis=1)).tolist():
-        k, c = divmod(j, r)
-        found[c, k] = min(found[c, k], _lowest(grid[j], values[k][j]))
+    t_lo, t_hi, w_lo, w_hi = t[lo], t[hi], w[case, :, lo], w[case, :, hi]
+    if observed is not None:  # an accepted step more extreme than every output time
+        better = observed.best[quantity, rows[case]] < found[case, quantity]
+        pick = quantity[better], rows[case][better]
+        t_lo[better], t_hi[better] = observed.t_lo[pick], observed.t_hi[pick]
+        w_lo[better], w_hi[better] = observed.w_lo[pick], observed.w_hi[pick]
+        found[case[better], quantity[better]] = observed.best[pick]
+    grid, states = _rk4(loop, t_lo, t_hi, w_lo, rows[case])                 # (3r, P), (3r, d, P)
+    landed = np.all(np.abs(states[:, :, -1] - w_hi) <= 1e-6 * (1.0 + np.abs(w_hi)), axis=1)
+    landed &= np.all(np.isfinite(states[:, :, -1]), axis=1) & (t_hi > t_lo)
+    values = _measure(loop, states, grid, rows[case])[quantity, np.arange(3 * r)]   # (3r, P)
+    j = np.clip(np.argmin(values, axis=1), 1, grid.shape[1] - 2)
+    pick = np.arange(3 * r)
+    grid, states = _rk4(loop, grid[pick, j - 1], grid[pick, j + 1], states[pick, :, j - 1],
+                        rows[case])                                          # the zoom
+    values = _measure(loop, states, grid, rows[case])[quantity, np.arange(3 * r)]
+    for i in np.flatnonzero(landed).tolist():
+        found[case[i], quantity[i]] = min(found[case[i], quantity[i]], _lowest(grid[i], values[i]))
     return [(a, -b, -c) for a, b, c in found]
 
 
