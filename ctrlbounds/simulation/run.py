@@ -36,8 +36,9 @@ from ..engine.sampled import Sampler
 from ..integrators.stepping import integrate_segment
 from .closed_form import HeldLinear, knot_grid, sample_propagators
 from .schedule import merge_tolerance, restart_schedule
-from .verdict import (REFINE_POINTS, check_corridor_around, exit_channel, leaving, lowest,
-                      raise_unless_exit, thresholds, trajectory_extrema)
+from .verdict import (REFINE_POINTS, check_corridor_along, check_corridor_around,
+                      exit_channel, leaving, lowest, raise_unless_exit, thresholds,
+                      trajectory_extrema)
 
 __all__ = ["run_loop", "sample_times", "Trajectory", "DisturbanceJumpWarning"]
 
@@ -370,6 +371,7 @@ class _Runner:
             last_knot = int(np.searchsorted(knots, t_exit))
         margin = phi.margin(eps, t)
         channel = None if t_exit is None else exit_channel(eps[:, -1], self.limit)
+        check_corridor_along(phi.corridor, knots[: max(last_knot, 1)])
         extrema = self._knot_extrema(knots[:last_knot], X[:last_knot], U[sample_of[:last_knot]])
         if self.pieces:
             more = self.extrema(np.zeros(0), np.zeros((loop.size, 0)), np.zeros(0, dtype=int))
@@ -451,6 +453,7 @@ class _Runner:
                 memo[i] = self._refine(t, W, owner, i)
             return memo[i]
 
+        check_corridor_along(self.phi.corridor, t)  # it may close between two samples
         return trajectory_extrema(t, lambda times, rows: tuple(v[rows] for v in values), refine)
 
     def _refine(self, t, W, owner, i):

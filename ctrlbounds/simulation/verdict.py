@@ -33,7 +33,8 @@ import numpy as np
 
 __all__ = [
     "thresholds", "leaving", "leaving_batch", "exit_channel", "raise_unless_exit",
-    "SolverFailure", "check_initial", "check_corridor_around", "Outcome", "outcome",
+    "SolverFailure", "check_initial", "check_corridor_around", "check_corridor_along",
+    "Outcome", "outcome",
     "trajectory_extrema", "lowest", "REFINE_POINTS",
 ]
 
@@ -166,6 +167,36 @@ def check_corridor_around(corridor, t_last, t_exit, T):
     later = T[T > t_exit]
     t_next = float(later[0]) if later.size else t_exit
     corridor.check(np.linspace(t_last, t_next, 65) if t_next > t_last else np.array([t_exit]))
+
+
+#: Points per interval between two samples at which a corridor without slope bounds is checked.
+CORRIDOR_CHECK_POINTS = 33
+
+
+def check_corridor_along(corridor, times):
+    """Refuse a corridor that closes anywhere along the run, between its samples too.
+
+    `times` are the run's samples (output times and the solver's accepted
+    steps).  Between two of them the corridor is open for sure where the
+    width at the first, less the bounds' slopes
+    (:meth:`~ctrlbounds.Corridor.slope_bound`) times the interval, stays
+    positive; every other interval is checked at
+    :data:`CORRIDOR_CHECK_POINTS` points (a user's bound, or a corridor
+    that comes close to closing).  Raises as :meth:`~ctrlbounds.Corridor.check`.
+    """
+    times = np.unique(np.asarray(times, dtype=float))
+    if times.size < 2:
+        return
+    a, b = times[:-1], times[1:]
+    slopes = corridor.slope_bound(a, b)
+    if slopes is None:
+        suspect = np.ones(a.size, dtype=bool)
+    else:
+        floor = np.min(corridor.width(a) - (b - a) * (slopes[0] + slopes[1]), axis=0)
+        suspect = ~(floor > 0)
+    if np.any(suspect):
+        s = np.linspace(0.0, 1.0, CORRIDOR_CHECK_POINTS)[None]
+        corridor.check((a[suspect, None] + (b - a)[suspect, None] * s).ravel())
 
 
 @dataclass(frozen=True)
