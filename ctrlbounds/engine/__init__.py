@@ -12,7 +12,7 @@ from .actuators import InputLimits, input_limits
 from .sampled import SampledController, sampled, zoh
 
 from .closed_loop import ClosedLoop, ClosedLoopSpec, closed_loop
-from .loop import EpsLoop, FusedLoop
+from .loop import EpsLoop
 from .systems import BlockError, ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
 
 __all__ = [
@@ -25,7 +25,6 @@ __all__ = [
     "ClosedLoopSpec",
     "closed_loop",
     "EpsLoop",
-    "FusedLoop",
     "BlockError",
     "ControllerDynamics",
     "PlantDynamics",

@@ -22,7 +22,7 @@ from ..models.plant import PlantModel
 from ..blocks.transform_block import transform_system
 from ..transforms.base import Transform
 from .actuators import InputLimits, input_limits
-from .loop import EpsLoop, FusedLoop
+from .loop import EpsLoop
 from .sampled import SampledController, sampled
 from .systems import ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
 
@@ -91,20 +91,18 @@ class ClosedLoopSpec:
         return "matrix" if self.fusable else "functions"
 
     def loop(self, params=None, *, generic=False):
-        """The right-hand side builder: a :class:`~ctrlbounds.engine.loop.FusedLoop` or an :class:`~ctrlbounds.engine.loop.EpsLoop`.
+        """The loop's right-hand sides: an :class:`~ctrlbounds.engine.loop.EpsLoop`.
 
         With `params` (python-control's parameters, over the blocks' own),
-        the blocks are read again with them and the functions path is used.
-        Input limits, a sampled controller or `generic` (measurement noise)
-        need the :class:`EpsLoop`.
+        the blocks are read again with them.  `generic` is accepted for the
+        callers that ask for the functions' form (measurement noise); the
+        loop chooses its form from the blocks and the run mode itself.
         """
         if params:
             plant = plant_dynamics(self.plant, params=params, output=self.output)
             ctrl = controller_dynamics(self.controller, plant, params=params,
                                        discrete=self.discrete)
             return EpsLoop(plant, self.transform, ctrl, limits=self.limits)
-        if self.fusable and not generic:
-            return FusedLoop(self)
         for block in (self.plant_dynamics, self.controller_dynamics):
             if block.bind is not None:  # an interconnected block: its parameters are state
                 block.bind()

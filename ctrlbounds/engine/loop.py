@@ -33,11 +33,12 @@ agree only up to the integration and difference errors: their distance is
 the *drift* reported by the response; the corridor verdict is taken on
 ``eps``.
 
-:class:`EpsLoop` is this system for any blocks (their functions called
-directly); :class:`FusedLoop` the same equations for ctrlbounds' matrix
-blocks (a :class:`~ctrlbounds.models.plant.PlantModel` and a
-:class:`~ctrlbounds.models.law.LinearLaw`), precomputed into one matrix
-product; tests check that the two agree.
+:class:`EpsLoop` is this system, the one description of the loop: for the
+user's blocks their functions are called directly; for matrix blocks (a
+:class:`~ctrlbounds.models.plant.PlantModel` and a
+:class:`~ctrlbounds.models.law.LinearLaw`) the same equations are one
+precomputed matrix product (:mod:`.matrices`), which the batched loop of
+the sweeps stacks over cases; tests check that the forms agree.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ from .actuators import measurement, state_gain_function, wind_guard
 from .matrices import control_rows, fused_map, law_state_rows, state_rows
 from .systems import BlockError
 
-__all__ = ["EpsLoop", "FusedLoop", "output_coordinates"]
+__all__ = ["EpsLoop", "output_coordinates"]
 
 _TINY = np.finfo(float).tiny
 
@@ -328,7 +329,7 @@ class EpsLoop(_Layout):
         plain = held is None and noise is None and (self.limits is None
                                                     or self.limits.anti_windup is None)
         if plain and self.linear and self._law is not None:
-            return self._law_rhs(disturbance)
+            return self._fused_rhs(disturbance) if self.fused else self._law_rhs(disturbance)
         p, v, q, size = self.p, self.v, self.q, self.size
         e0, e1 = p, p + v
         evaluate = self.evaluate
@@ -385,6 +386,64 @@ class EpsLoop(_Layout):
                 finite = finite and _finite_sum(xi_dot)
             if not finite:
                 check(t, w, x, u, dx, xi_dot)
+            return out
+
+        return rhs
+
+    @property
+    def model(self):
+        """The plant's matrices (:class:`~ctrlbounds.models.plant.PlantModel`), or None."""
+        return self.plant.model
+
+    @property
+    def law(self):
+        """The controller's :class:`~ctrlbounds.models.law.LinearLaw` as called directly, or None."""
+        return self._law
+
+    @property
+    def fused(self):
+        """True when plant and law are matrices: the loop is one matrix product (``"matrix"``)."""
+        return self.plant.model is not None and self._law is not None and self.limits is None
+
+    def linear_map(self):
+        """``(H, MG)``: ``[M x'; xi'] = H [w; y; f] + [M G phi(x, t); 0]``, ``M = [N; L]``.
+
+        :func:`~ctrlbounds.engine.matrices.fused_map` of the plant and the law.
+        """
+        return fused_map(self.model, self.law, self.N, self.Wz, self.Wy)
+
+    def _fused_rhs(self, disturbance):
+        """:meth:`make_rhs` for matrix blocks: one evaluation of ``Phi``, of ``f``, one product.
+
+        For a plant ``x' = A x + G phi(x, t) + B u + D f, y = L x`` and a law
+        ``u = Cc xi + Dx x + Dy y + De eps``, ``xi' = Ac xi + Bc eps``, everything
+        in ``[M x'; xi']`` but the nonlinearity is linear in ``(z, eps, xi, y, f)``.
+        """
+        H, MG = self.linear_map()
+        nonlinearity, Wz, Wy = self.model.nonlinearity, self.Wz, self.Wy
+        nz, v, n = self.p, self.v, self.n
+        evaluate = self.evaluate
+        no_f = np.zeros(0)
+        has_f = self.model.l > 0
+        concatenate = np.concatenate
+        eps_rate, store = eps_rate_function(v), rate_store(nz, v)
+        name = self.plant.system.name
+
+        def rhs(t, w):
+            eps = w[nz:nz + v]
+            y, d_eps, d_t = evaluate(eps, t)
+            out = H @ concatenate((w, y, disturbance(t) if has_f else no_f))   # M x', xi'
+            if MG is not None:
+                x = Wz @ w[:nz] + Wy @ y
+                sector = np.asarray(nonlinearity(x, t), dtype=float)
+                out[:n] += MG @ sector
+            # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
+            if not store(out, eps_rate(out, nz, d_t, d_eps)) and MG is not None \
+                    and not np.all(np.isfinite(sector)):
+                raise BlockError(
+                    f"the nonlinearity of the plant {name!r} returned a non-finite value "
+                    f"[{', '.join(f'{float(a):.6g}' for a in sector)}] at t={t:.9g}, state "
+                    f"[{', '.join(f'{float(a):.6g}' for a in x)}]")
             return out
 
         return rhs
@@ -573,83 +632,3 @@ def _finite_sum(*arrays):
         if total - total != 0.0:
             return False
     return True
-
-
-class FusedLoop(_Layout):
-    """The closed loop of (2_3) for ctrlbounds' matrix blocks, as one matrix product.
-
-    For a plant ``x' = A x + G phi(x, t) + B u + D f, y = L x`` and a law
-    ``u = Cc xi + Dx x + Dy y + De eps``, ``xi' = Ac xi + Bc eps``, everything
-    in ``M x'`` but the nonlinearity is linear in ``(z, eps, xi, y, f)``.
-
-    Parameters
-    ----------
-    spec : ClosedLoopSpec
-        ``spec.fusable`` must be True.
-    """
-
-    linear = True
-
-    def __init__(self, spec):
-        self.model, self.phi, self.law = spec.model, spec.transform, spec.law
-        model = self.model
-        self.n, self.v, self.q = model.n, model.v, self.law.order
-        self.N, self.Wz, self.Wy = output_coordinates(model.L)
-        self.nz = self.n - self.v
-        super().__init__(self.nz, self.v, self.q)
-
-    def initial_state(self, x0, xi0, t0):
-        """``w0 = (N x0, Phi^-1(L x0, t0), xi0)``; `x0` must be inside (checked by the caller)."""
-        eps0 = self.phi.inverse(self.model.L @ x0, t0)
-        return np.concatenate([self.N @ x0, eps0, xi0])
-
-    def output(self, t, x):
-        """``y = L x``, ``(v,)``."""
-        return self.model.L @ x
-
-    def plant_state(self, w, y):
-        """``x = Wz z + Wy y``."""
-        return self.Wz @ w[: self.p] + self.Wy @ y
-
-    def signals(self, t, w, disturbance=None):
-        """``(x, y, u, eps, xi)`` along a trajectory ``w`` of shape ``(size, M)``."""
-        _, eps, xi = self.split(w)
-        y = self.phi.phi(eps, t)
-        x = self.plant_state(w, y)
-        u = self.law.control(x, y, eps, xi)
-        return x, y, u, eps, xi
-
-    def drift(self, t, w):
-        """Zeros: the output is linear, the coordinates exact."""
-        return np.zeros((self.v, np.size(t)))
-
-    def linear_map(self):
-        """``(H, MG)``: ``[M x'; xi'] = H [w; y; f] + [M G phi(x, t); 0]``, ``M = [N; L]``.
-
-        :func:`~ctrlbounds.engine.matrices.fused_map` of the plant and the law.
-        """
-        return fused_map(self.model, self.law, self.N, self.Wz, self.Wy)
-
-    def make_rhs(self, disturbance):
-        """Return ``rhs(t, w)``: one evaluation of ``Phi``, of ``f`` and one matrix product."""
-        H, MG = self.linear_map()
-        nonlinearity, Wz, Wy = self.model.nonlinearity, self.Wz, self.Wy
-        nz, v, n = self.nz, self.v, self.n
-        evaluate = self.evaluate
-        no_f = np.zeros(0)
-        has_f = self.model.l > 0
-        concatenate = np.concatenate
-        eps_rate = eps_rate_function(v)
-
-        def rhs(t, w):
-            eps = w[nz:nz + v]
-            y, d_eps, d_t = evaluate(eps, t)
-            out = H @ concatenate((w, y, disturbance(t) if has_f else no_f))   # M x', xi'
-            if MG is not None:
-                x = Wz @ w[:nz] + Wy @ y
-                out[:n] += MG @ np.asarray(nonlinearity(x, t), dtype=float)
-            # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
-            out[nz:nz + v] = eps_rate(out, nz, d_t, d_eps)              # (2_3)
-            return out
-
-        return rhs

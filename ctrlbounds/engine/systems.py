@@ -16,7 +16,7 @@ construction, into what the eps-coordinate engine (:mod:`.loop`) calls:
 Linear systems (``ct.ss``, ``ct.tf``, and user systems whose matrices are
 recovered exactly) become a :class:`~ctrlbounds.models.plant.PlantModel` or
 a :class:`~ctrlbounds.models.law.LinearLaw`, the data of the matrix fast
-path (:class:`~ctrlbounds.engine.loop.FusedLoop`) and of the batched sweeps.
+path (the matrix form of :class:`~ctrlbounds.engine.loop.EpsLoop`) and of the batched sweeps.
 Everything else is called directly (its ``updfcn``/``outfcn`` with its
 ``params``), never through ``ct.input_output_response``.
 """

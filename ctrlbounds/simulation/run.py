@@ -481,7 +481,7 @@ def run_loop(spec, loop, T, X0, signal, noise, options, watch):
     Parameters
     ----------
     spec : ClosedLoopSpec
-    loop : EpsLoop or FusedLoop
+    loop : EpsLoop
         The loop's right-hand sides (read with the run's parameters).
     T : ndarray
         Output times.
@@ -515,7 +515,7 @@ def run_loop(spec, loop, T, X0, signal, noise, options, watch):
     if spec.sampled:
         path = "sampled"
     else:
-        path = "matrix" if loop.linear and getattr(loop, "law", None) is not None else "functions"
+        path = "matrix" if loop.fused and noise is None else "functions"
     return Trajectory(t=t, x=x, xi=xi, y=y, u=u, demand=demand, eps=eps, margin=margin,
                       drift=loop.drift(t, W), t_exit=t_exit, channel=channel, path=path,
                       extrema=runner.extrema(t, W, owner))

@@ -1,6 +1,6 @@
 """Many fused closed loops of one structure as one vectorized right-hand side.
 
-:class:`~ctrlbounds.engine.loop.FusedLoop` writes a closed loop of
+:class:`~ctrlbounds.engine.loop.EpsLoop` writes a closed loop of
 known blocks as ``M x' = H [w; y; f] + M G phi(x, t)`` in the coordinates
 ``w = (z, eps, xi)`` (see :mod:`ctrlbounds.engine.loop`).  Cases of a
 parameter sweep usually differ only in the numbers: the same plant sizes,
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..integrators.batch_rk import solve_batch
-from ..engine.loop import FusedLoop
+from ..engine.loop import EpsLoop
 from ..engine.matrices import control_rows
 from ..families.structure import structure_key
 from ..integrators.batch_radau import solve_batch_radau
@@ -198,16 +198,17 @@ class BatchLoop:
 
     Attributes
     ----------
-    loops : list of FusedLoop
+    loops : list of EpsLoop
         One per case (its coordinates and signals).
     size : int
         Dimension of ``w = (z, eps, xi)``.
     """
 
     def __init__(self, specs, signal):
-        self.loops = [FusedLoop(spec) for spec in specs]
+        self.loops = [EpsLoop(spec.plant_dynamics, spec.transform, spec.controller_dynamics)
+                      for spec in specs]  # the limits are the batch's own (sat below)
         first = self.loops[0]
-        self.n, self.v, self.nz, self.size = first.n, first.v, first.nz, first.size
+        self.n, self.v, self.nz, self.size = first.n, first.v, first.p, first.size
         self.l = first.model.l
         self.signal = signal
         maps = [loop.linear_map() for loop in self.loops]
