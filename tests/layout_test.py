@@ -25,7 +25,7 @@ ROOMS = {
     "families": {"transforms", "corridors"},
     "lmi": {"models", "transforms", "corridors", "families"},
     "blocks": {"models", "transforms", "corridors"},
-    "engine": {"blocks", "models", "transforms", "corridors"},
+    "engine": {"blocks", "models", "transforms", "corridors", "families"},
     "simulation": {"engine", "blocks", "models", "transforms", "corridors", "integrators"},
     "sweeps": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
                "integrators", "lmi", "families"},

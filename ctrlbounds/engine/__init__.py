@@ -5,6 +5,8 @@
 - :mod:`.loop` -- the equations (2_3) of the loop in eps-coordinates;
 - :mod:`.actuators` -- input limits, anti-windup, measured eps under sensor noise;
 - :mod:`.sampled` -- sampled-data controllers (:func:`sampled`, zero-order hold);
+- :mod:`.matrices` -- the law's matrices in eps-coordinates, assembled once;
+- :mod:`.batch` -- many loops of one structure as one vectorized right-hand side;
 - :mod:`.closed_loop` -- :func:`closed_loop`, which composes and checks the blocks.
 """
 

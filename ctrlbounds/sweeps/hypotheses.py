@@ -240,7 +240,7 @@ def _theorem4(records, idx, cases):
 def _sector(records, cases, radii, horizon, rng):
     """``|phi(x, t)| <= C |x|`` at sampled states of each case's visited ball."""
     from ..families.structure import structure_key
-    from .batch_loop import _Nonlinearity
+    from ..engine.batch import BatchNonlinearity
 
     groups = {}
     for i, case in enumerate(cases):
@@ -251,7 +251,7 @@ def _sector(records, cases, radii, horizon, rng):
         model = case[0]
         groups.setdefault((structure_key(model.nonlinearity), model.n, model.k), []).append(i)
     for (_, n, k), idx in groups.items():
-        phi = _Nonlinearity(cases[idx[0]][0].nonlinearity, n, k)
+        phi = BatchNonlinearity(cases[idx[0]][0].nonlinearity, n, k)
         directions = rng.normal(size=(n, _SAMPLES))
         directions /= np.linalg.norm(directions, axis=0)
         scale = np.concatenate([[1.0], rng.uniform(0.0, 1.0, _SAMPLES - 1) ** (1.0 / n)])
