@@ -39,8 +39,11 @@ _TINY = np.finfo(float).tiny
 
 
 def batchable(spec):
-    """True when the batched loop integrates `spec`: matrices, continuous-time, and limits
-    (if any) constant and without anti-windup; other loops run one by one."""
+    """True when the batched loop integrates `spec`.
+
+    Matrices, continuous-time, and limits (if any) constant and without
+    anti-windup; other loops run one by one.
+    """
     limits = spec.limits
     return (spec.model is not None and spec.law is not None and not spec.sampled
             and (limits is None or (limits.anti_windup is None and limits.constant)))

@@ -111,7 +111,7 @@ class ClosedLoopSpec:
 
 
 class ClosedLoop(ct.InterconnectedSystem):
-    """A corridor closed loop: python-control's interconnection with what it composed.
+    """A corridor closed loop: an interconnection and its spec.
 
     Built by :func:`closed_loop` (not directly), as python-control builds
     its ``LinearICSystem`` from an interconnection: the interconnected

@@ -38,7 +38,10 @@ def _sizes(Wz, Wy, q):
 
 
 def state_rows(Wz, Wy, q):
-    """``X`` with ``x = X [z; eps; xi; y]``: ``[Wz, 0, 0, Wy]``, shape ``(n, p + v + q + v)``."""
+    """``X`` with ``x = X [z; eps; xi; y]``.
+
+    ``[Wz, 0, 0, Wy]``, shape ``(n, p + v + q + v)``.
+    """
     p, v, size = _sizes(Wz, Wy, q)
     X = np.zeros((Wz.shape[0], size + v))
     X[:, :p], X[:, size:] = Wz, Wy
@@ -46,7 +49,9 @@ def state_rows(Wz, Wy, q):
 
 
 def control_rows(law, Wz, Wy, q):
-    """``U`` with ``u = U [z; eps; xi; y]``, shape ``(m, p + v + q + v)``.
+    """``U`` with ``u = U [z; eps; xi; y]``.
+
+    Shape ``(m, p + v + q + v)``.
 
     ``u = (Dx Wz) z + De eps + Cc xi + (Dx Wy + Dy) y``, the law with
     ``x = Wz z + Wy y``.
@@ -66,7 +71,10 @@ def control_rows(law, Wz, Wy, q):
 
 
 def law_state_rows(law, Wz, Wy, q):
-    """``Xi`` with ``xi' = Xi [z; eps; xi; y]``: ``[0, Bc, Ac, 0]``, shape ``(q, p + v + q + v)``."""
+    """``Xi`` with ``xi' = Xi [z; eps; xi; y]``.
+
+    ``[0, Bc, Ac, 0]``, shape ``(q, p + v + q + v)``.
+    """
     p, v, size = _sizes(Wz, Wy, q)
     Xi = np.zeros((q, size + v))
     if q:
@@ -75,7 +83,9 @@ def law_state_rows(law, Wz, Wy, q):
 
 
 def fused_map(model, law, N, Wz, Wy):
-    """``(H, MG)``: ``[M x'; xi'] = H [z; eps; xi; y; f] + [MG phi; 0]``, ``M = [N; L]``.
+    """The loop's matrices ``(H, MG)`` for matrix blocks.
+
+    ``[M x'; xi'] = H [z; eps; xi; y; f] + [MG phi; 0]``, ``M = [N; L]``.
 
     For ``x' = A x + G phi(x, t) + B u + D f`` ((2_4), (5_1), (6_2)), with
     :func:`state_rows` and :func:`control_rows`: ``M x' = M (A X + B U) c

@@ -190,7 +190,9 @@ def state_update(ctrl_dyn, h, discrete):
 
 
 class Sampler:
-    """The controller's side of a sampled loop: ``u_k`` and ``xi[k+1]`` at one sample.
+    """The controller of a sampled loop at its samples.
+
+    ``u_k`` and ``xi[k+1]`` at one sample.
 
     The law is the loop's own (:meth:`~ctrlbounds.engine.loop.EpsLoop.actuated_control`:
     measurement noise, input limits, anti-windup), with the state rate

@@ -68,7 +68,7 @@ class DisturbanceJumpWarning(UserWarning):
 
 
 def sample_times(T, h, max_samples):
-    """The samples ``T[0] + k h`` before ``T[-1]``; refuses more than `max_samples`."""
+    """The samples ``T[0] + k h`` before ``T[-1]``, at most `max_samples`."""
     span = float(T[-1] - T[0])
     count = span / h * (1 - 1e-12)
     if not count <= max_samples:
@@ -93,7 +93,7 @@ class _Piece:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """What :func:`run_loop` computed, for the response and the verdict.
+    """What :func:`run_loop` computed for the response.
 
     Attributes
     ----------
@@ -476,7 +476,9 @@ class _Runner:
 
 
 def run_loop(spec, loop, T, X0, signal, noise, options, watch):
-    """Integrate a closed loop over the output times `T` (see the module).
+    """Integrate a closed loop over the output times `T`.
+
+    See the module.
 
     Parameters
     ----------

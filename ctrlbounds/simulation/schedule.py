@@ -45,7 +45,9 @@ def merge_tolerance(t):
 
 
 def merge_close(times):
-    """Sorted unique `times` with each cluster closer than :func:`merge_tolerance` merged.
+    """Sorted unique `times`, close clusters merged.
+
+    A cluster is closer than :func:`merge_tolerance`.
 
     A cluster is a run of times each within the tolerance of the one
     before; it is represented by its first (smallest) member.
@@ -63,7 +65,9 @@ def merge_close(times):
 
 
 def restart_schedule(t0, t1, sources, *, extra=()):
-    """Restart times strictly inside ``(t0, t1)``, merged (see the module).
+    """Merged restart times strictly inside ``(t0, t1)``.
+
+    See the module.
 
     Parameters
     ----------

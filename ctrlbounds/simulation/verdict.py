@@ -43,12 +43,16 @@ REFINE_POINTS = 129
 
 
 def thresholds(phi, t0, exit_margin):
-    """``(v,)`` exit thresholds ``|eps_k|`` at ``exit_margin`` widths from a bound."""
+    """The exit thresholds of the channels, ``(v,)``.
+
+    ``|eps_k|`` at ``exit_margin`` widths from a bound."""
     return np.asarray(phi.exit_threshold(exit_margin, t0), dtype=float).reshape(phi.v)
 
 
 def leaving(eps_slice, limit):
-    """The exit test ``g(w) = min_k (limit_k - |eps_k|)`` of one state (see the module).
+    """The exit test of one state, positive inside.
+
+    ``g(w) = min_k (limit_k - |eps_k|)`` (see the module).
 
     `w` may be an array or a list of floats; the result is a float, never
     NaN (a NaN state counts as past the threshold: ``-inf``).
@@ -69,7 +73,9 @@ def leaving(eps_slice, limit):
 
 
 def leaving_batch(eps_slice, limits):
-    """The same test for many cases: ``g(t, X, cases) -> (rows, v)``, ``limits`` ``(N, v)``.
+    """The exit test of many cases, per channel.
+
+    ``g(t, X, cases) -> (rows, v)`` for ``limits`` of shape ``(N, v)``.
 
     Each channel is a terminal event of the batch solvers (direction -1);
     the smallest over channels is :func:`leaving`.
@@ -84,7 +90,9 @@ def leaving_batch(eps_slice, limits):
 
 
 def exit_channel(eps, limit):
-    """The channel on which the exit test fired: ``argmin_k (limit_k - |eps_k|)``.
+    """The channel on which the exit test fired.
+
+    ``argmin_k (limit_k - |eps_k|)``, a NaN first.
 
     Examples
     --------
@@ -96,7 +104,7 @@ def exit_channel(eps, limit):
 
 
 class SolverFailure(RuntimeError):
-    """The integrator stopped while the output was inside the corridor.
+    """The integrator stopped while the output was inside.
 
     Attributes
     ----------
@@ -128,7 +136,9 @@ class SolverFailure(RuntimeError):
 
 
 def raise_unless_exit(phi, eps, t, reason, exit_margin):
-    """A solver failure next to a bound is an exit; anything else is a :class:`SolverFailure`.
+    """Take a solver failure next to a bound as an exit, or raise.
+
+    Anywhere else the failure is a :class:`SolverFailure`.
 
     Next to a bound means within ``sqrt(exit_margin)`` of the width (1e-7
     by default): there ``(dPhi/deps)^-1`` exceeds ``1e7 / width`` and the
@@ -142,7 +152,7 @@ def raise_unless_exit(phi, eps, t, reason, exit_margin):
 
 
 def check_initial(phi, y0, t0):
-    """Raise ``ValueError`` unless ``y(t0)`` is strictly inside the corridor."""
+    """Raise ``ValueError`` unless ``y(t0)`` is strictly inside."""
     lo, up = phi.corridor.lower(t0), phi.corridor.upper(t0)
     for k in range(phi.v):
         if not lo[k] < y0[k] < up[k]:
@@ -174,7 +184,9 @@ CORRIDOR_CHECK_POINTS = 33
 
 
 def check_corridor_along(corridor, times):
-    """Refuse a corridor that closes anywhere along the run, between its samples too.
+    """Refuse a corridor that closes anywhere along the run.
+
+    Between the run's samples too.
 
     `times` are the run's samples (output times and the solver's accepted
     steps).  Between two of them the corridor is open for sure where the
@@ -239,7 +251,9 @@ def _max_norm(x):
 
 
 def outcome(margin, u, eps, t_exit, channel, x=None, extrema=None):
-    """The :class:`Outcome` of a run from its samples (and its trajectory's extrema).
+    """The :class:`Outcome` of a run.
+
+    From its samples and, when given, its trajectory's extrema.
 
     Parameters
     ----------
@@ -289,13 +303,15 @@ def _parabola_vertex(t, values, j):
 
 
 def lowest(t, values):
-    """The smallest of sampled `values` at `t`, polished by a parabola about it."""
+    """The smallest of `values`, polished by a parabola."""
     j = int(np.argmin(values))
     return _parabola_vertex(t, values, j)
 
 
 def trajectory_extrema(t, measures, refine):
-    """``(min_margin, max|eps|, max|u|)`` along a trajectory, between its samples too.
+    """The extrema of margin, ``|eps|`` and ``|u|`` along a run.
+
+    ``(min_margin, max|eps|, max|u|)``, between its samples too.
 
     Parameters
     ----------

@@ -52,7 +52,7 @@ def outcome_of(response, n=None):
 # -- grouping ------------------------------------------------------------------------
 # -- integration and outcomes ------------------------------------------------------------
 def exit_limits(loop, t0, exit_margin):
-    """``|eps|`` at which each case of a :class:`BatchLoop` has left (the verdict's), ``(N, v)``."""
+    """The exit thresholds of a batch's cases, ``(N, v)``."""
     per_phi = [thresholds(phi, t0, exit_margin) for phi in loop.phis]
     return np.stack([per_phi[k] for k in loop.owner])
 
@@ -150,7 +150,9 @@ _DENSE_STEPS = 32
 
 
 class StepExtrema:
-    """The extremes of every case at the batch solver's accepted steps, and the steps about them.
+    """The cases' extremes at the batch solver's accepted steps.
+
+    And the steps about them.
 
     The batch path's counterpart of the scalar runner's accepted steps
     (:mod:`ctrlbounds.simulation.run`): called after every accepted step

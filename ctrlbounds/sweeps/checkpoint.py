@@ -56,7 +56,9 @@ def fingerprint(space, n, sampler, seed, corners, T, options, rows, f=None):
 
 
 def disturbance_digest(f, T):
-    """SHA-256 of the disturbance's values on the output times `T` (``"none"`` for None).
+    """SHA-256 of the disturbance's values on the output times.
+
+    ``"none"`` for None.
 
     A callable or a :class:`~ctrlbounds.Signal` is evaluated at every output
     time, constants as given; two disturbances that agree on the grid are
@@ -81,7 +83,9 @@ def _describe_axis(axis):
 
 
 class Checkpoint:
-    """A directory of chunks: ``sweep.json``, a ``chunk-<first>.json`` each.
+    """A sweep's checkpoint: a directory of chunks.
+
+    ``sweep.json``, a ``chunk-<first>.json`` each.
 
     Every file is written to a temporary name and renamed (atomic), so a
     crash or an interrupt leaves either a whole chunk or none.
