@@ -32,6 +32,7 @@ ROOMS = {
     "deployment": {"simulation", "engine", "blocks", "models", "transforms", "corridors",
                    "integrators"},
     "plotting": {"simulation", "corridors", "transforms"},
+    "baselines": {"corridors"},
 }
 
 #: Rooms that must not import python-control: the mathematics of the paper and the solvers.
