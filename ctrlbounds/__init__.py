@@ -20,6 +20,9 @@ Layers (lower ones never import higher ones; ``tests/layout_test.py`` checks it)
 - :mod:`ctrlbounds.lmi` -- the certificates (LMIs) of Theorems 2-4;
 - :mod:`ctrlbounds.sweeps` -- sweeps over uncertainty boxes, vectorized over cases;
 - :mod:`ctrlbounds.deployment` -- the input limit and sampling period a design needs;
+- :mod:`ctrlbounds.baselines` -- funnel, prescribed-performance, barrier-Lyapunov and
+  control-barrier-function laws on the same corridors;
+- :mod:`ctrlbounds.comparison` -- ``cb.compare``: controllers side by side;
 - :mod:`ctrlbounds.paper` -- the paper's examples and figures.
 """
 
@@ -80,7 +83,8 @@ from .deployment import (
     smallest_input_limit,
 )
 from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
-from . import lmi
+from .comparison import Comparison, MethodResult, compare
+from . import baselines, lmi
 
 __version__ = "0.2.0"
 
@@ -144,5 +148,9 @@ __all__ = [
     "SweepInterrupted",
     "SweepResult",
     "sweep",
+    "Comparison",
+    "MethodResult",
+    "compare",
+    "baselines",
     "lmi",
 ]

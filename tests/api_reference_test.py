@@ -4,7 +4,8 @@ Three checks, without building the site (``sphinx-build`` is README's docs
 command, run by CI):
 
 - the ``autosummary`` lists of ``docs/api/*.rst`` name exactly
-  ``ctrlbounds.__all__`` and ``ctrlbounds.lmi.__all__`` (no page missing, no
+  ``ctrlbounds.__all__``, ``ctrlbounds.lmi.__all__`` and
+  ``ctrlbounds.baselines.__all__`` (no page missing, no
   page for a name that left the API);
 - every public callable has a one-line summary of at most 64 characters
   (python-control's limit) and an ``Examples`` section with doctests (run by
@@ -19,11 +20,12 @@ import re
 import pytest
 
 import ctrlbounds as cb
+import ctrlbounds.baselines as baselines
 import ctrlbounds.lmi as lmi
 
 API_DIR = pathlib.Path(__file__).resolve().parents[1] / "docs" / "api"
 SUMMARY_LIMIT = 64
-PUBLIC = [(cb, name) for name in cb.__all__] + [(lmi, name) for name in lmi.__all__]
+PUBLIC = [(m, name) for m in (cb, lmi, baselines) for name in m.__all__]
 CALLABLES = [(m, n) for m, n in PUBLIC if callable(getattr(m, n))]
 
 

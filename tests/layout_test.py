@@ -33,6 +33,8 @@ ROOMS = {
                    "integrators"},
     "plotting": {"simulation", "corridors", "transforms"},
     "baselines": {"corridors"},
+    "comparison": {"baselines", "deployment", "simulation", "sweeps", "engine", "blocks",
+                   "models", "transforms", "corridors", "integrators", "lmi", "families"},
 }
 
 #: Rooms that must not import python-control: the mathematics of the paper and the solvers.

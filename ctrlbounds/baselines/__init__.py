@@ -1,4 +1,6 @@
-"""Classic output-constraint laws as controllers for :func:`ctrlbounds.closed_loop`.
+"""Classic output-constraint laws as controllers of a closed loop.
+
+Each is a controller for :func:`ctrlbounds.closed_loop`.
 
 One module per law, each a factory returning a :class:`Baseline` (a
 ``ct.NonlinearIOSystem``) built on the same corridor objects as Furtat's

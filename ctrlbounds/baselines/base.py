@@ -172,6 +172,18 @@ class Baseline(ct.NonlinearIOSystem):
         asks the plant's gain to have its signs.
     **kwargs
         ``inputs``, ``outputs``, ``states``, ``name``, ``params`` of ``ct.nlsys``.
+
+    Examples
+    --------
+    >>> import ctrlbounds as cb
+    >>> from ctrlbounds.baselines import Baseline, funnel
+    >>> ctrl = funnel(cb.Corridor(-1.0, 1.0))
+    >>> isinstance(ctrl, Baseline), ctrl.method, ctrl.requires
+    (True, 'funnel', ('relative degree one', 'positive high-frequency gain'))
+    >>> ctrl.check(cb.linear_plant([[0.0]], [[-1.0]], [[1.0]]), [0.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: funnel needs a positive high-frequency gain of the plant, but plant 'plant' has d y'/du = [[-1.0]] at x0; feed the plant -u (the law assumes y' grows with u)
     """
 
     def __init__(self, updfcn, outfcn, *, corridor, method, requires, sign=None, **kwargs):

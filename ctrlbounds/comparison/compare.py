@@ -1,0 +1,333 @@
+"""Several controllers on the same plant and corridor, measured the same way.
+
+:func:`compare` runs every controller of a dict through
+:func:`ctrlbounds.simulate` (and, over a parameter space, :func:`ctrlbounds.sweep`;
+optionally the deployment searches) and collects one :class:`MethodResult`
+per controller into a :class:`Comparison`.  Nothing is recomputed here: the
+numbers are those the public functions return, reduced by :func:`_metrics`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import control as ct
+import numpy as np
+
+from ..baselines.base import Baseline
+from ..deployment.searches import largest_sample_period, smallest_input_limit
+from ..engine.sampled import SampledController
+from ..simulation.simulate import simulate
+from ..sweeps.sweep import sweep
+
+__all__ = ["Comparison", "MethodResult", "compare"]
+
+#: The columns of :meth:`Comparison.to_pandas` (the scalar fields of :class:`MethodResult`).
+COLUMNS = ("inside", "t_exit", "min_margin", "min_relative_margin", "peak_u",
+           "total_variation_u", "integral_u2", "fraction_inside", "n_cases", "input_limit",
+           "sample_period", "seconds")
+
+
+def _frozen(values):
+    array = np.array(values, dtype=float)
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True)
+class MethodResult:
+    """What :func:`compare` measured for one controller.
+
+    Attributes
+    ----------
+    name : str
+        The key of the controller in the dict.
+    inside : bool
+        The nominal run stayed strictly inside its corridor.
+    t_exit : float or None
+        When it left (None if it did not).
+    min_margin : float
+        Smallest distance to a bound (``CorridorResponse.min_margin``).
+    min_relative_margin : float
+        Smallest distance to a bound over the corridor's width, over
+        channels and output times.
+    peak_u : float
+        ``max |u_i(t)|`` over inputs and output times.
+    total_variation_u : float
+        ``sum_i sum_j |u_i(t_{j+1}) - u_i(t_j)|`` on the output times.
+    integral_u2 : float
+        ``int sum_i u_i^2 dt``, trapezoidal rule on the output times (up
+        to the exit for a run that left).
+    fraction_inside : float or None
+        Over the parameter space: ``SweepResult.fraction_inside`` (None
+        without a space).
+    n_cases : int or None
+        Cases of the sweep.
+    input_limit, sample_period : float or None
+        ``cb.smallest_input_limit(...).value`` and
+        ``cb.largest_sample_period(...).value`` with ``searches=True``.
+    seconds : float
+        Wall time of the nominal run.
+    time, y, u, lower, upper : ndarray
+        The nominal run's output times, ``y`` ``(v, M)``, ``u`` ``(m, M)``
+        and the corridor's bounds ``(v, M)`` (for :meth:`Comparison.plot`).
+
+    Examples
+    --------
+    >>> from ctrlbounds.comparison import MethodResult
+    >>> r = MethodResult("funnel", True, None, 0.5, 0.25, 2.0, 3.0, 1.0, 0.01)
+    >>> r.row()["min_relative_margin"], r.fraction_inside
+    (0.25, None)
+    """
+
+    name: str
+    inside: bool
+    t_exit: Optional[float]
+    min_margin: float
+    min_relative_margin: float
+    peak_u: float
+    total_variation_u: float
+    integral_u2: float
+    seconds: float
+    fraction_inside: Optional[float] = None
+    n_cases: Optional[int] = None
+    input_limit: Optional[float] = None
+    sample_period: Optional[float] = None
+    time: np.ndarray = field(default=None, repr=False)
+    y: np.ndarray = field(default=None, repr=False)
+    u: np.ndarray = field(default=None, repr=False)
+    lower: np.ndarray = field(default=None, repr=False)
+    upper: np.ndarray = field(default=None, repr=False)
+
+    def row(self):
+        """The scalar results as a dict (one row of :meth:`Comparison.to_pandas`)."""
+        return {name: getattr(self, name) for name in COLUMNS}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What :func:`compare` found, one result per controller.
+
+    Attributes
+    ----------
+    results : tuple of MethodResult
+        In the order of the controllers' dict.
+
+    Examples
+    --------
+    >>> from ctrlbounds.comparison import Comparison, MethodResult
+    >>> r = MethodResult("a", True, None, 0.5, 0.25, 2.0, 3.0, 1.0, 0.01)
+    >>> c = Comparison((r,))
+    >>> c.names, c["a"].peak_u, float(c.table.loc["a", "min_relative_margin"])
+    (('a',), 2.0, 0.25)
+    """
+
+    results: tuple
+
+    @property
+    def names(self):
+        """The controllers' names, in order."""
+        return tuple(r.name for r in self.results)
+
+    def __getitem__(self, name):
+        for result in self.results:
+            if result.name == name:
+                return result
+        raise KeyError(f"no controller {name!r} in this comparison (it has {list(self.names)})")
+
+    def to_pandas(self):
+        """One row per controller, the columns of ``COLUMNS``."""
+        import pandas as pd
+
+        return pd.DataFrame([r.row() for r in self.results],
+                            index=pd.Index(self.names, name="controller"), columns=list(COLUMNS))
+
+    @property
+    def table(self):
+        """:meth:`to_pandas`."""
+        return self.to_pandas()
+
+    def plot(self, *, channel=0, figsize=(8, 6)):
+        """y in the corridor and u of every controller, on one figure.
+
+        Parameters
+        ----------
+        channel : int, optional
+            The output and input channel drawn (default 0).
+        figsize : (float, float), optional
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Two axes: ``y[channel]`` with the corridor, ``u[channel]``.
+        """
+        import matplotlib.pyplot as plt
+
+        fig, (ax_y, ax_u) = plt.subplots(2, 1, sharex=True, figsize=figsize)
+        first = self.results[0]
+        ax_y.fill_between(first.time, first.lower[channel], first.upper[channel], color="0.9",
+                          label="corridor")
+        for r in self.results:
+            ax_y.plot(r.time, r.y[channel], label=r.name)
+            ax_u.plot(r.time, r.u[channel], label=r.name)
+        ax_y.set_ylabel(f"y[{channel}]")
+        ax_u.set_ylabel(f"u[{channel}]")
+        ax_u.set_xlabel("t")
+        ax_y.legend(loc="best", fontsize="small")
+        return fig
+
+
+def _metrics(resp):
+    """The scalar fields of :class:`MethodResult` from one response of :func:`simulate`."""
+    u = resp.signal("u")
+    t = resp.time
+    width = resp.upper - resp.lower
+    return dict(inside=resp.inside, t_exit=resp.t_exit, min_margin=resp.min_margin,
+                min_relative_margin=float(np.min(resp.margin / width)),
+                peak_u=float(np.max(np.abs(u))) if u.size else 0.0,
+                total_variation_u=float(np.sum(np.abs(np.diff(u, axis=1)))),
+                integral_u2=float(np.trapezoid(np.sum(u ** 2, axis=0), t)))
+
+
+def _is_controller(ctrl):
+    return isinstance(ctrl, (ct.InputOutputSystem, SampledController))
+
+
+def _controllers(controllers, build):
+    if not isinstance(controllers, dict):
+        raise TypeError(f"controllers must be a dict of name -> controller, got "
+                        f"{type(controllers).__name__}")
+    if not controllers:
+        raise ValueError("controllers is empty: give at least one name -> controller")
+    for name, ctrl in controllers.items():
+        if build is None and getattr(ctrl, "spec", None) is None:
+            raise TypeError(f"controllers[{name!r}] must be a closed loop from cb.closed_loop "
+                            f"when build is None, got {type(ctrl).__name__}")
+        if build is not None and not _is_controller(ctrl):
+            raise TypeError(f"controllers[{name!r}] is not a controller (a python-control IO "
+                            f"system or cb.sampled(...)), got {type(ctrl).__name__}")
+    return controllers
+
+
+def _check_class(name, clsys, x0):
+    """:meth:`Baseline.check` of a baseline controller on the loop's plant, at `x0`."""
+    spec = clsys.spec
+    if isinstance(spec.controller, Baseline):
+        n = spec.plant.nstates
+        try:
+            spec.controller.check(spec.plant, np.asarray(x0, dtype=float).reshape(-1)[:n])
+        except ValueError as exc:
+            raise ValueError(f"controllers[{name!r}]: {exc}") from None
+
+
+def compare(build, controllers, T, f=None, *, space=None, x0=None, params=None, n=64,
+            corners=False, seed=0, searches=False, method=None, rtol=None, atol=None,
+            progress=False):
+    """Run several controllers on one plant and corridor.
+
+    Parameters
+    ----------
+    build : callable or None
+        ``build(params, ctrl) -> (closed_loop, x0)``: the closed loop of
+        one controller at one point of the parameters (the builder of
+        :func:`~ctrlbounds.sweep` with the controller added).  None: the
+        values of `controllers` are closed loops already.
+    controllers : dict
+        ``name -> controller`` (a python-control IO system or
+        :func:`~ctrlbounds.sampled`), or ``name -> closed loop`` of
+        :func:`~ctrlbounds.closed_loop` when `build` is None.
+    T : float or array_like
+        Horizon or output times, as for :func:`~ctrlbounds.simulate`.
+    f : optional
+        The disturbance, as for :func:`~ctrlbounds.simulate`.
+    space : mapping, optional
+        A parameter space of :func:`~ctrlbounds.sweep`: each controller
+        is also swept over it (needs `build`).
+    x0 : array_like, optional
+        The initial state; overrides the one `build` returns, and is
+        required when `build` is None.
+    params : dict, optional
+        The point given to `build` for the nominal run (default ``{}``).
+    n, corners, seed : optional
+        As for :func:`~ctrlbounds.sweep` (default 64 cases, no corners,
+        seed 0).
+    searches : bool, optional
+        Also run :func:`~ctrlbounds.smallest_input_limit` and
+        :func:`~ctrlbounds.largest_sample_period` on the nominal run
+        (default False; each is a bisection of simulations).
+    method, rtol, atol : optional
+        Passed to :func:`~ctrlbounds.simulate`, the sweep and the
+        searches (None: their own defaults).
+    progress : bool, optional
+        The sweep's progress bar (default False).
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    TypeError
+        If `controllers` is not a dict or holds something that is not a
+        controller (a closed loop when `build` is None).
+    ValueError
+        If `controllers` is empty, `space` is given without `build`, `x0`
+        is missing without `build`, or a baseline's
+        :meth:`~ctrlbounds.baselines.Baseline.check` refuses the plant.
+
+    Examples
+    --------
+    Funnel control and Theorem 3's law on ``y' = y + u`` in ``(-1, 1)``:
+
+    >>> import numpy as np, control as ct, ctrlbounds as cb
+    >>> from ctrlbounds.baselines import funnel
+    >>> corridor = cb.Corridor(-1.0, 1.0)
+    >>> def build(p, ctrl):
+    ...     plant = ct.nlsys(lambda t, x, u, q: [p.get("a", 1.0) * x[0] + u[0]],
+    ...                      lambda t, x, u, q: [x[0]], states=1, inputs=["u[0]"],
+    ...                      outputs=["y[0]"], name="plant")
+    ...     return cb.closed_loop(plant, cb.eps_transform(corridor), ctrl), [0.5]
+    >>> laws = {"funnel": funnel(corridor, 2.0), "theorem3": cb.output_feedback([[0.0]], [[-2.0]])}
+    >>> result = cb.compare(build, laws, 5.0)
+    >>> result.table[["inside", "peak_u"]].round(4)
+                inside  peak_u
+    controller
+    funnel        True  1.3333
+    theorem3      True  2.1972
+    """
+    if space is not None and build is None:
+        raise ValueError("space needs build: a sweep builds one closed loop per point, give "
+                         "build(params, ctrl) -> (closed_loop, x0)")
+    controllers = _controllers(controllers, build)
+    if build is None and x0 is None:
+        raise ValueError("x0 is required when build is None (the closed loops carry no "
+                         "initial state)")
+    options = {k: v for k, v in (("method", method), ("rtol", rtol), ("atol", atol))
+               if v is not None}
+    point = {} if params is None else dict(params)
+    results = []
+    for name, ctrl in controllers.items():
+        clsys, start = (ctrl, None) if build is None else build(point, ctrl)
+        start = start if x0 is None else x0
+        _check_class(name, clsys, start)
+        tic = time.perf_counter()
+        resp = simulate(clsys, T, f=f, x0=start, on_exit="return", **options)
+        seconds = time.perf_counter() - tic
+        extra = {}
+        if space is not None:
+            swept = sweep(lambda p, ctrl=ctrl: build(p, ctrl), space, T, f, n=n, corners=corners,
+                          seed=seed, progress=progress, **options)
+            extra.update(fraction_inside=swept.fraction_inside, n_cases=len(swept))
+        if searches:
+            spec = clsys.spec
+            blocks = (spec.plant, spec.transform, spec.controller)
+            extra.update(input_limit=smallest_input_limit(*blocks, T, f, start, **options).value,
+                         sample_period=largest_sample_period(*blocks, T, f, start,
+                                                             **options).value)
+        results.append(MethodResult(
+            name=name, seconds=seconds, **_metrics(resp), **extra, time=_frozen(resp.time),
+            y=_frozen(resp.signal("y")), u=_frozen(resp.signal("u")),
+            lower=_frozen(resp.lower), upper=_frozen(resp.upper)))
+    return Comparison(tuple(results))
