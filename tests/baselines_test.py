@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 import ctrlbounds as cb
 from ctrlbounds.baselines import Baseline, blf, cbf_filter, funnel, funnel_gain, input_gain, ppc
 from ctrlbounds.baselines.cbf import _QP, _constraints, _project
-from ctrlbounds.baselines.base import tube
+from ctrlbounds.baselines.base import FLOOR, tube
 
 T_END = 6.0
 TIMES = np.linspace(0.0, T_END, 301)
@@ -189,13 +189,32 @@ def test_funnel_gain_stays_finite_inside(case):
     np.testing.assert_allclose(resp.outputs["u[0]"], -k[0] * e, rtol=1e-8, atol=1e-9)
 
 
-def test_funnel_gain_grows_without_bound_at_a_bound():
-    corridor = cb.Corridor(99.0, 101.0)
-    resp = type("R", (), {"time": np.zeros(3), "signal": lambda self, p: np.array([[100.0, 100.999999, 101.0]])})()
-    with np.errstate(divide="ignore"):
-        k = funnel_gain(resp, corridor, 1.0)[0]
+class _Samples:
+    """A response-like object: ``y`` at ``t = 0``."""
+
+    def __init__(self, y):
+        self.time, self._y = np.zeros(len(y)), np.array([y], float)
+
+    def signal(self, prefix):
+        return self._y
+
+
+def test_funnel_gain_grows_to_its_floor_at_a_bound():
+    """Near a bound k grows as the formula; on and beyond it the distances' floor keeps it finite."""
+    with np.errstate(all="raise"):
+        k = funnel_gain(_Samples([100.0, 100.999999, 101.0, 101.5]), cb.Corridor(99.0, 101.0))[0]
     np.testing.assert_allclose(k[:2], [1.0, 1 / (1 - 0.999999 ** 2)], rtol=1e-6)
-    assert k[2] == np.inf
+    np.testing.assert_allclose(k[2], 1 / (4 * FLOOR), rtol=1e-12)      # psi^2 / (2 psi * 2 psi FLOOR)
+    assert k[3] > 0 and np.isfinite(k[3])
+
+
+@pytest.mark.parametrize("make", [lambda c: funnel(c), lambda c: ppc(c), lambda c: blf(c, 1.0),
+                                  lambda c: cbf_filter(PUSH, c, 1.0)], ids=["funnel", "ppc", "blf", "cbf"])
+def test_laws_stay_finite_on_and_beyond_a_bound(make):
+    ctrl = make(cb.Corridor(99.0, 101.0))
+    with np.errstate(all="raise"):
+        for y in (99.0, 101.0, 98.0, 102.0):
+            assert np.all(np.isfinite(ctrl.output(0.0, [], [y])))
 
 
 # -- ppc is u = -k eps, Theorem 3's law (5_2) with K1 = 0 ---------------------------------

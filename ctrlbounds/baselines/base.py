@@ -12,6 +12,14 @@ that tube with ``r = (lower + upper)/2`` and ``psi = (upper - lower)/2``
 (``reference_corridor(r, below, above)`` with ``below != above``) the laws
 track the corridor's midpoint, not ``r``.  ``psi^2 - e^2`` is computed as
 ``(upper - y)(y - lower)``, exact up to the bounds.
+
+On a bound and beyond it the published laws are undefined (``ln 0``,
+``1/0``).  There the simulator has already declared the exit (at
+``1e-14`` of the width by default) but still evaluates the controller
+once, and a sampled controller may read a sample taken outside: the two
+distances are floored at ``FLOOR = 1e-15`` of the width, so every law stays
+finite there (as eps saturates in :func:`ctrlbounds.simulate`), and is
+the published formula wherever the output is more than that inside.
 """
 
 from __future__ import annotations
@@ -25,6 +33,9 @@ import numpy as np
 from ..corridors.corridor import Corridor
 
 __all__ = ["Baseline", "Tube", "tube", "input_gain", "as_gain", "affine_model", "static_baseline"]
+
+#: The distances to the bounds are floored at this fraction of the width (see the module).
+FLOOR = 1e-15
 
 #: Structures a baseline may need of the plant (the keys of :attr:`Baseline.requires`).
 STRUCTURES = ("relative degree one", "positive high-frequency gain")
@@ -43,7 +54,8 @@ class Tube:
     dr : ndarray
         The midpoint's time derivative.
     below, above : ndarray
-        ``y - lower`` and ``upper - y`` (their product is ``psi^2 - e^2``).
+        ``y - lower`` and ``upper - y`` (their product is ``psi^2 - e^2``),
+        each at least ``FLOOR`` times the width.
     """
 
     e: np.ndarray
@@ -70,8 +82,10 @@ def tube(corridor, t, y):
     """
     lo, up, dlo, dup = corridor.evaluate(t)
     y = np.asarray(y, dtype=float)
+    floor = FLOOR * (up - lo)
     return Tube(e=y - 0.5 * (lo + up), psi=0.5 * (up - lo), dpsi=0.5 * (dup - dlo),
-                dr=0.5 * (dlo + dup), below=y - lo, above=up - y)
+                dr=0.5 * (dlo + dup), below=np.maximum(y - lo, floor),
+                above=np.maximum(up - y, floor))
 
 
 def as_gain(name, value):
