@@ -1,5 +1,9 @@
 """Command line: ``python -m ctrlbounds reproduce [--out DIR] [--seed N] [--horizon T]``.
 
+``compare [--out DIR] [--horizon T] [--searches]`` runs Furtat's laws and the
+baselines on three benchmark plants and writes ``comparison.csv`` and one
+figure per plant (:func:`ctrlbounds.comparison.benchmarks.run_benchmarks`).
+
 ``reproduce`` simulates every example of the paper, writes one PNG per
 figure, ``summary.csv``, ``gamma.csv`` and ``deployment.csv`` (smallest input
 limit, largest sampling period) into ``--out`` and prints the tables (:func:`ctrlbounds.paper.reproduce.reproduce`).
@@ -74,7 +78,27 @@ def build_parser():
                      help="do not show progress bars")
     rep.add_argument("--no-deployment", dest="deployment", action="store_false",
                      help="skip the table of smallest input limits and largest sampling periods")
+    cmp = commands.add_parser(
+        "compare", help="compare Furtat's laws with funnel, PPC, BLF and CBF on three plants",
+        description=("Run Furtat's laws and the baselines (ctrlbounds.baselines) on Example 5, "
+                     "a nonlinear plant tracking a kinked reference and a relative-degree-two "
+                     "plant; write comparison.csv and one PNG per plant into --out."),
+    )
+    cmp.add_argument("--out", type=pathlib.Path, default=pathlib.Path("comparison"),
+                     help="output folder, created if missing (default: ./comparison)")
+    cmp.add_argument("--horizon", type=_horizon, default=20.0,
+                     help="simulated time of every run in seconds (default: 20)")
+    cmp.add_argument("--searches", action="store_true",
+                     help="also the smallest input limit and the largest sample period")
     return parser
+
+
+def _compare(args):
+    from ctrlbounds.comparison.benchmarks import run_benchmarks
+
+    table = run_benchmarks(args.out, horizon=args.horizon, searches=args.searches)
+    print(table.to_string(index=False))
+    return 0
 
 
 def _check_writable(parser, out):
@@ -99,6 +123,8 @@ def main(argv=None):
     import matplotlib
 
     matplotlib.use("Agg")
+    if args.command == "compare":
+        return _compare(args)
     from ctrlbounds.paper.reproduce import reproduce
 
     result = reproduce(args.out, seed=args.seed, horizon=args.horizon, jobs=args.jobs,

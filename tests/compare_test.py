@@ -157,3 +157,20 @@ BAD = [
 def test_bad_input(call, error, message):
     with pytest.raises(error, match=message):
         call()
+
+
+def test_the_compare_command_at_a_short_horizon(tmp_path, capsys):
+    import pandas as pd
+
+    from ctrlbounds.__main__ import main
+
+    assert main(["compare", "--out", str(tmp_path), "--horizon", "0.5"]) == 0
+    table = pd.read_csv(tmp_path / "comparison.csv", keep_default_na=False)
+    assert set(table["benchmark"]) == {"example5", "nonlinear", "degree2"}
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["degree2.png", "example5.png",
+                                                               "nonlinear.png"]
+    refused = table[table["note"] != ""]
+    assert set(refused["benchmark"]) == {"degree2"} and len(refused) == 2
+    assert refused["note"].str.startswith(("funnel needs relative degree one",
+                                           "ppc needs relative degree one")).all()
+    assert "theorem4" in capsys.readouterr().out

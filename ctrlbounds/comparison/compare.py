@@ -17,10 +17,10 @@ import control as ct
 import numpy as np
 
 from ..baselines.base import Baseline
-from ..deployment.searches import largest_sample_period, smallest_input_limit
-from ..engine.sampled import SampledController
-from ..simulation.simulate import simulate
-from ..sweeps.sweep import sweep
+from ..deployment import largest_sample_period, smallest_input_limit
+from ..engine import SampledController
+from ..simulation import simulate
+from ..sweeps import sweep
 
 __all__ = ["Comparison", "MethodResult", "compare"]
 
