@@ -53,6 +53,14 @@ _seed = _integer(0, " (numpy seeds are non-negative)")
 _jobs = _integer(1)
 
 
+def _out_and_horizon(command, folder):
+    """The ``--out`` (default ``./folder``) and ``--horizon`` options every command has."""
+    command.add_argument("--out", type=pathlib.Path, default=pathlib.Path(folder),
+                         help=f"output folder, created if missing (default: ./{folder})")
+    command.add_argument("--horizon", type=_horizon, default=20.0,
+                         help="simulated time of every run in seconds (default: 20)")
+
+
 def build_parser():
     """The ``argparse`` parser of ``python -m ctrlbounds``."""
     parser = argparse.ArgumentParser(
@@ -66,12 +74,9 @@ def build_parser():
                      "summary.csv, gamma.csv and deployment.csv into --out, and print the tables. "
                      "Exit status 1 if a run leaves its corridor."),
     )
-    rep.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reproduction"),
-                     help="output folder, created if missing (default: ./reproduction)")
+    _out_and_horizon(rep, "reproduction")
     rep.add_argument("--seed", type=_seed, default=0,
                      help="seed of the band-limited white noise of (2_10) (default: 0)")
-    rep.add_argument("--horizon", type=_horizon, default=20.0,
-                     help="simulated time of every run in seconds (default: 20)")
     rep.add_argument("--jobs", type=_jobs, default=None,
                      help="worker processes (default: min(2, number of cores))")
     rep.add_argument("--no-progress", dest="progress", action="store_false",
@@ -84,10 +89,7 @@ def build_parser():
                      "a nonlinear plant tracking a kinked reference and a relative-degree-two "
                      "plant; write comparison.csv and one PNG per plant into --out."),
     )
-    cmp.add_argument("--out", type=pathlib.Path, default=pathlib.Path("comparison"),
-                     help="output folder, created if missing (default: ./comparison)")
-    cmp.add_argument("--horizon", type=_horizon, default=20.0,
-                     help="simulated time of every run in seconds (default: 20)")
+    _out_and_horizon(cmp, "comparison")
     cmp.add_argument("--searches", action="store_true",
                      help="also the smallest input limit and the largest sample period")
     return parser
