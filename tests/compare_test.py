@@ -174,3 +174,12 @@ def test_the_compare_command_at_a_short_horizon(tmp_path, capsys):
     assert refused["note"].str.startswith(("funnel needs relative degree one",
                                            "ppc needs relative degree one")).all()
     assert "theorem4" in capsys.readouterr().out
+
+
+def test_the_nominal_point_and_x0_are_passed_on():
+    ctrl = ppc(CORRIDOR, 1.5)
+    got = cb.compare(build, {"ppc": ctrl}, T, disturbance, point={"a": 0.5}, x0=[100.2])["ppc"]
+    clsys, _ = build({"a": 0.5}, ctrl)
+    resp = cb.simulate(clsys, T, f=disturbance, x0=[100.2], on_exit="return")
+    np.testing.assert_array_equal(got.y[0], resp.outputs["y[0]"])
+    assert got.min_margin == resp.min_margin

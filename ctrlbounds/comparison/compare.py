@@ -222,7 +222,7 @@ def _check_class(name, clsys, x0):
             raise ValueError(f"controllers[{name!r}]: {exc}") from None
 
 
-def compare(build, controllers, T, f=None, *, space=None, x0=None, params=None, n=64,
+def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n=64,
             corners=False, seed=0, searches=False, method=None, rtol=None, atol=None,
             progress=False):
     """Run several controllers on one plant and corridor.
@@ -246,10 +246,13 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, params=None, 
         A parameter space of :func:`~ctrlbounds.sweep`: each controller
         is also swept over it (needs `build`).
     x0 : array_like, optional
-        The initial state; overrides the one `build` returns, and is
-        required when `build` is None.
-    params : dict, optional
-        The point given to `build` for the nominal run (default ``{}``).
+        The nominal run's initial state: overrides the one `build`
+        returns (the sweep keeps those), and is required when `build` is
+        None.
+    point : dict, optional
+        The parameters given to `build` for the nominal run (default
+        ``{}``; ``params`` of python-control is another thing, as in
+        :func:`~ctrlbounds.simulate`).
     n, corners, seed : optional
         As for :func:`~ctrlbounds.sweep` (default 64 cases, no corners,
         seed 0).
@@ -306,7 +309,7 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, params=None, 
                          "initial state)")
     options = {k: v for k, v in (("method", method), ("rtol", rtol), ("atol", atol))
                if v is not None}
-    point = {} if params is None else dict(params)
+    point = {} if point is None else dict(point)
     results = []
     for name, ctrl in controllers.items():
         clsys, start = (ctrl, None) if build is None else build(point, ctrl)
