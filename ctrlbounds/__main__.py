@@ -98,7 +98,8 @@ def build_parser():
 def _compare(args):
     from ctrlbounds.comparison.benchmarks import run_benchmarks
 
-    table = run_benchmarks(args.out, horizon=args.horizon, searches=args.searches)
+    table = run_benchmarks(args.out, horizon=args.horizon, searches=args.searches,
+                           log=lambda text: print(text, file=sys.stderr, flush=True))
     print(table.to_string(index=False))
     return 0
 

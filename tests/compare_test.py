@@ -183,3 +183,10 @@ def test_the_nominal_point_and_x0_are_passed_on():
     resp = cb.simulate(clsys, T, f=disturbance, x0=[100.2], on_exit="return")
     np.testing.assert_array_equal(got.y[0], resp.outputs["y[0]"])
     assert got.min_margin == resp.min_margin
+
+
+def test_no_search_for_a_loop_that_leaves():
+    idle = ct.nlsys(None, lambda t, x, w, p: [5.0], inputs=["y[0]"], outputs=["u[0]"], name="idle")
+    got = cb.compare(build, {"idle": idle}, T, disturbance, searches=True)["idle"]
+    assert not got.inside and got.t_exit > 0
+    assert got.input_limit is None and got.sample_period is None

@@ -119,7 +119,7 @@ def benchmarks():
     return [_example5(), _nonlinear(), _degree2()]
 
 
-def run_benchmarks(out, *, horizon=20.0, searches=False, points=2001):
+def run_benchmarks(out, *, horizon=20.0, searches=False, points=2001, log=None):
     """Run every benchmark; write ``comparison.csv`` and ``<name>.png`` into `out`.
 
     A controller refused by its check gets a row with its reason in
@@ -135,6 +135,8 @@ def run_benchmarks(out, *, horizon=20.0, searches=False, points=2001):
         Also the smallest input limit and largest sample period.
     points : int, optional
         Output times per run (default 2001).
+    log : callable, optional
+        ``log(text)`` after each controller (default: silent).
 
     Returns
     -------
@@ -161,6 +163,8 @@ def run_benchmarks(out, *, horizon=20.0, searches=False, points=2001):
                 continue
             rows.append({"benchmark": bench.name, "controller": name, **ran[name].row(),
                          "note": ""})
+            if log is not None:
+                log(f"{bench.name} / {name}: done")
         if ran:
             fig = Comparison(tuple(ran.values())).plot()
             fig.suptitle(bench.description, fontsize="small")

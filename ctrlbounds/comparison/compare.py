@@ -67,7 +67,8 @@ class MethodResult:
         Cases of the sweep.
     input_limit, sample_period : float or None
         ``cb.smallest_input_limit(...).value`` and
-        ``cb.largest_sample_period(...).value`` with ``searches=True``.
+        ``cb.largest_sample_period(...).value`` with ``searches=True``
+        (None when the nominal run leaves: no limit or sampling can help).
     seconds : float
         Wall time of the nominal run.
     time, y, u, lower, upper : ndarray
@@ -323,7 +324,7 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n
             swept = sweep(lambda p, ctrl=ctrl: build(p, ctrl), space, T, f, n=n, corners=corners,
                           seed=seed, progress=progress, **options)
             extra.update(fraction_inside=swept.fraction_inside, n_cases=len(swept))
-        if searches:
+        if searches and resp.inside:  # a loop that leaves unlimited and continuous: no search
             spec = clsys.spec
             blocks = (spec.plant, spec.transform, spec.controller)
             extra.update(input_limit=smallest_input_limit(*blocks, T, f, start, **options).value,
