@@ -82,9 +82,11 @@ class Case:
 
 CASES = [
     Case("around_100", a=lambda t, y: 0.3 * (y - 100.0) + 0.5 * np.sin(y), b=2.0,
-         f=lambda t: 0.2 * np.sin(3 * t), knots=((0.0, 2.0, 4.0, 10.0), (100.0, 100.0, 101.0, 101.0)),
+         f=lambda t: 0.2 * np.sin(3 * t),
+         knots=((0.0, 2.0, 4.0, 10.0), (100.0, 100.0, 101.0, 101.0)),
          g0=1.0, g_inf=0.2, rate=1.0, y0=100.5),
-    Case("around_minus_50", a=lambda t, y: 0.2 * (y + 50) - 0.05 * (y + 50) ** 3 + 0.3 * np.cos(2 * t),
+    Case("around_minus_50",
+         a=lambda t, y: 0.2 * (y + 50) - 0.05 * (y + 50) ** 3 + 0.3 * np.cos(2 * t),
          b=1.5, f=lambda t: 0.1 * np.cos(t),
          knots=((0.0, 1.0, 3.0, 5.0, 10.0), (-50.0, -49.5, -49.5, -50.2, -50.2)),
          g0=1.5, g_inf=0.3, rate=0.7, y0=-50.8),
@@ -130,7 +132,7 @@ def blf_by_hand(case, k, beta):
 
 
 def cbf_by_hand(case, gamma):
-    """Ames et al. (2017), closed form for one input around ``u_nom = 4 - 0.2 eps - xi``, ``xi' = eps``."""
+    """Ames et al. (2017), one input, around ``u_nom = 4 - 0.2 eps - xi``, ``xi' = eps``."""
     def u(t, y, z):
         r, psi, dr, dpsi = case.r(t), case.psi(t), case.dr(t), case.dpsi(t)
         up, lo = r + psi, r - psi
@@ -150,7 +152,8 @@ def _pi_on_eps():
 
 
 LAWS = {
-    "funnel": (lambda case: funnel(case.corridor(), k0=0.8), lambda case: funnel_by_hand(case, 0.8)),
+    "funnel": (lambda case: funnel(case.corridor(), k0=0.8),
+               lambda case: funnel_by_hand(case, 0.8)),
     "ppc": (lambda case: ppc(case.corridor(), k=1.5), lambda case: ppc_by_hand(case, 1.5)),
     "blf": (lambda case: blf(case.corridor(), case.b, a=case.a, k=2.0, beta=0.2),
             lambda case: blf_by_hand(case, 2.0, 0.2)),
@@ -169,7 +172,7 @@ def test_baseline_equals_its_published_formula(law, case):
 
 
 def test_the_cbf_filter_acts():
-    """The filter changes the nominal input on the runs of the test above (else it tests nothing)."""
+    """The filter changes the nominal input on the runs above (else they test nothing)."""
     for case in CASES:
         ctrl = cbf_filter(_pi_on_eps(), case.corridor(), case.b, a=case.a, gamma=2.0)
         resp = _simulate(case, ctrl)
@@ -200,16 +203,17 @@ class _Samples:
 
 
 def test_funnel_gain_grows_to_its_floor_at_a_bound():
-    """Near a bound k grows as the formula; on and beyond it the distances' floor keeps it finite."""
+    """Near a bound k grows as the formula; on and beyond it the floor keeps it finite."""
     with np.errstate(all="raise"):
         k = funnel_gain(_Samples([100.0, 100.999999, 101.0, 101.5]), cb.Corridor(99.0, 101.0))[0]
     np.testing.assert_allclose(k[:2], [1.0, 1 / (1 - 0.999999 ** 2)], rtol=1e-6)
-    np.testing.assert_allclose(k[2], 1 / (4 * FLOOR), rtol=1e-12)      # psi^2 / (2 psi * 2 psi FLOOR)
+    np.testing.assert_allclose(k[2], 1 / (4 * FLOOR), rtol=1e-12)  # psi^2 / (2 psi 2 psi FLOOR)
     assert k[3] > 0 and np.isfinite(k[3])
 
 
 @pytest.mark.parametrize("make", [lambda c: funnel(c), lambda c: ppc(c), lambda c: blf(c, 1.0),
-                                  lambda c: cbf_filter(PUSH, c, 1.0)], ids=["funnel", "ppc", "blf", "cbf"])
+                                  lambda c: cbf_filter(PUSH, c, 1.0)],
+                         ids=["funnel", "ppc", "blf", "cbf"])
 def test_laws_stay_finite_on_and_beyond_a_bound(make):
     ctrl = make(cb.Corridor(99.0, 101.0))
     with np.errstate(all="raise"):
@@ -322,11 +326,13 @@ BAD = [
      r"^b = \[\[0\.0\]\] has rank below 1: u does not move every output through y' \(relative "
      r"degree above one\), so the law does not apply$"),
     (lambda: blf(CORRIDOR, [[1.0], [2.0]]), ValueError,
-     r"^b must be a finite number or a \(1, m\) matrix \(y' = a\(t, y\) \+ b u for 1 output\(s\)\), "
+     r"^b must be a finite number or a \(1, m\) matrix \(y' = a\(t, y\) \+ b u for 1 "
+     r"output\(s\)\), "
      r"got \[\[1\.0\], \[2\.0\]\]$"),
     (lambda: blf(CORRIDOR, 1.0, a=2.0), TypeError,
      r"^a must be a callable a\(t, y\) \(the drift of y' = a\(t, y\) \+ b u\) or None, got float$"),
-    (lambda: blf(CORRIDOR, 1.0, beta=-1), ValueError, r"^beta must be a finite number > 0, got -1$"),
+    (lambda: blf(CORRIDOR, 1.0, beta=-1), ValueError,
+     r"^beta must be a finite number > 0, got -1$"),
     (lambda: cbf_filter(lambda t: 0.0, CORRIDOR, 1.0), TypeError,
      r"^nominal must be a python-control IO system, got function$"),
     (lambda: cbf_filter(PUSH, CORRIDOR, [[1.0, 1.0]]), ValueError,

@@ -1,4 +1,4 @@
-"""Tests of cb.compare: its numbers are those of cb.simulate, cb.sweep and the searches run one by one."""
+"""Tests of cb.compare: its numbers are those of cb.simulate, cb.sweep and the searches alone."""
 
 import pickle
 
@@ -68,8 +68,9 @@ def test_numbers_equal_simulate_one_by_one(comparison, name):
 
 def test_ppc_and_theorem3_coincide_in_the_table(comparison):
     table = comparison.to_pandas()
-    np.testing.assert_allclose(table.loc["ppc", ["peak_u", "integral_u2", "min_margin"]].astype(float),
-                               table.loc["theorem3", ["peak_u", "integral_u2", "min_margin"]].astype(float),
+    columns = ["peak_u", "integral_u2", "min_margin"]
+    np.testing.assert_allclose(table.loc["ppc", columns].astype(float),
+                               table.loc["theorem3", columns].astype(float),
                                rtol=1e-6)
 
 

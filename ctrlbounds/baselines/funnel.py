@@ -23,7 +23,7 @@ __all__ = ["funnel", "funnel_gain"]
 
 
 def _gain(k0, tb):
-    """``k(t) = k0 psi^2 / ((upper - y)(y - lower))``, IRS (2002) with ``alpha(s) = k0/(1 - s^2)``."""
+    """``k = k0 psi^2 / ((upper - y)(y - lower))``: IRS (2002), ``alpha(s) = k0/(1 - s^2)``."""
     return k0 * tb.psi ** 2 / (tb.below * tb.above)
 
 

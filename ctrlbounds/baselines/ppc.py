@@ -29,7 +29,7 @@ __all__ = ["ppc"]
 
 
 def _law(k):
-    """``u = -k ln((1 + e/psi)/(1 - e/psi))`` (B&R 2014), as ``-k (ln(y - lower) - ln(upper - y))``."""
+    """``u = -k ln((1 + e/psi)/(1 - e/psi))`` (B&R 2014) as ``-k ln((y - lower)/(upper - y))``."""
     return lambda tb, t, y: -k * (np.log(tb.below) - np.log(tb.above))
 
 

@@ -9,9 +9,13 @@
   inside the funnel (2_9) around it; blf and cbf know the drift (not ``f``);
   the CBF filter wraps a proportional law that holds ``y = 100`` and ignores
   the reference (alone, it leaves the corridor);
-- ``degree2``: ``y'' = -y - 0.5 y' + u + f``, relative degree two: Theorem 4's
-  filter (6_5) runs, and the baselines for relative degree one are refused
-  by their :meth:`~ctrlbounds.baselines.Baseline.check` (recorded, not run).
+- ``degree2``: ``y'' = y - 0.5 y' + u + f``, unstable (without control it
+  leaves at ``t = 1.0``), relative degree two: Theorem 4's filter (6_5),
+  designed on the stable nominal model ``1/(p + 1)^2`` as Example 7 is
+  (a nominal with the plant's unstable pole in ``Q`` would cancel it:
+  the loop then leaves at ``t = 6.7``), and the baselines for relative
+  degree one are refused by their
+  :meth:`~ctrlbounds.baselines.Baseline.check` (recorded, not run).
 
 :func:`run_benchmarks` writes ``comparison.csv`` and one figure per plant;
 ``python -m ctrlbounds compare --out DIR`` calls it.
@@ -101,14 +105,15 @@ def _nonlinear():
 
 def _degree2():
     corridor = Corridor(-funnel_shape(1.5, 0.3, 0.5), funnel_shape(1.5, 0.3, 0.5))
-    nominal = ct.tf([1.0], [1.0, 0.5, 1.0])
+    nominal = ct.tf([1.0], [1.0, 2.0, 1.0])
 
     def build(p, ctrl):
-        plant = linear_plant([[0, 1], [-1, -0.5]], [[0], [1]], [[1, 0]], [[0], [1]])
+        plant = linear_plant([[0, 1], [1, -0.5]], [[0], [1]], [[1, 0]], [[0], [1]])
         return closed_loop(plant, eps_transform(corridor), ctrl), [0.5, 0.0]
 
     return Benchmark(
-        "degree2", "y'' = -y - 0.5 y' + u + f (relative degree two), |y| < funnel (2_9)", build,
+        "degree2", "y'' = y - 0.5 y' + u + f (unstable, relative degree two), |y| < funnel (2_9)",
+        build,
         {"theorem4": relative_degree_feedback(nominal, 3.0, 0.05, 0.5),
          "funnel": funnel(corridor, 1.0), "ppc": ppc(corridor, 1.0)},
         _sin3)
