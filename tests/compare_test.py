@@ -8,6 +8,7 @@ import pytest
 
 import ctrlbounds as cb
 from ctrlbounds.baselines import blf, cbf_filter, funnel, ppc
+from ctrlbounds.comparison.compare import SAMPLES_MAX
 
 T = np.linspace(0.0, 4.0, 201)
 CORRIDOR = cb.reference_corridor(([0.0, 1.0, 2.0, 10.0], [100.0, 100.0, 100.5, 100.5]),
@@ -111,8 +112,9 @@ def test_searches_equal_the_searches_run_alone():
     blocks = (clsys.spec.plant, clsys.spec.transform, ctrl)
     assert result["ppc"].input_limit == cb.smallest_input_limit(*blocks, short, disturbance,
                                                                 x0).value
+    h_min = (short[-1] - short[0]) / SAMPLES_MAX
     assert result["ppc"].sample_period == cb.largest_sample_period(*blocks, short, disturbance,
-                                                                   x0).value
+                                                                   x0, h_min=h_min).value
 
 
 def test_closed_loops_without_build():

@@ -30,6 +30,11 @@ COLUMNS = ("inside", "t_exit", "min_margin", "min_relative_margin", "peak_u",
            "sample_period", "seconds")
 
 
+#: The sample-period search stops at ``span / SAMPLES_MAX``: below the 500000 steps
+#: :func:`~ctrlbounds.simulate` allows by default (every sample is a restart).
+SAMPLES_MAX = 400_000
+
+
 def _frozen(values):
     array = np.array(values, dtype=float)
     array.flags.writeable = False
@@ -68,7 +73,9 @@ class MethodResult:
     input_limit, sample_period : float or None
         ``cb.smallest_input_limit(...).value`` and
         ``cb.largest_sample_period(...).value`` with ``searches=True``
-        (None when the nominal run leaves: no limit or sampling can help).
+        (None when the nominal run leaves: no limit or sampling can help;
+        ``sample_period`` is nan when even ``span / SAMPLES_MAX`` fails,
+        the smallest period the simulator's default ``max_steps`` allows).
     seconds : float
         Wall time of the nominal run.
     time, y, u, lower, upper : ndarray
@@ -327,9 +334,10 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n
         if searches and resp.inside:  # a loop that leaves unlimited and continuous: no search
             spec = clsys.spec
             blocks = (spec.plant, spec.transform, spec.controller)
+            span = float(np.ptp(resp.time))
             extra.update(input_limit=smallest_input_limit(*blocks, T, f, start, **options).value,
-                         sample_period=largest_sample_period(*blocks, T, f, start,
-                                                             **options).value)
+                         sample_period=largest_sample_period(
+                             *blocks, T, f, start, h_min=span / SAMPLES_MAX, **options).value)
         results.append(MethodResult(
             name=name, seconds=seconds, **_metrics(resp), **extra, time=_frozen(resp.time),
             y=_frozen(resp.signal("y")), u=_frozen(resp.signal("u")),
