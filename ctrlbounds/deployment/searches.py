@@ -21,6 +21,7 @@ import numpy as np
 
 from ..engine.closed_loop import closed_loop
 from ..engine.sampled import sampled
+from ..simulation.options import DEFAULTS
 from ..simulation.simulate import simulate
 
 __all__ = ["SearchResult", "smallest_input_limit", "largest_sample_period"]
@@ -368,7 +369,8 @@ def largest_sample_period(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u
     case).  Bracket: from ``h_start`` (default ``span / 1000``) the period
     is doubled while the corridor holds (at most up to the horizon
     ``span``) or halved while it fails (down to ``h_min``, default
-    ``span * 1e-6``); then bisection until ``failed - held <=
+    ``4 span / max_steps``: a run of more samples than the simulator's
+    ``max_steps`` is refused); then bisection until ``failed - held <=
     resolution * held``.  If the corridor holds at ``h = span`` (one
     sample), that is the value, with ``failed = inf``.
 
@@ -415,10 +417,14 @@ def largest_sample_period(plant, phi, ctrl, T, f=None, x0=None, *, cases=None, u
     grid = np.linspace(0.0, float(T), 2001) if np.ndim(T) == 0 else np.asarray(T, dtype=float)
     span = float(grid[-1] - grid[0])
     h = span / 1000 if h_start is None else float(h_start)
-    floor = span * 1e-6 if h_min is None else float(h_min)
+    fewest = span / DEFAULTS.max_steps  # the shortest period simulate runs
+    floor = 4.0 * fewest if h_min is None else float(h_min)
     if not 0 < floor <= h <= span:
         raise ValueError(f"need 0 < h_min <= h_start <= horizon {span:g}, got h_min={floor!r}, "
                          f"h_start={h!r}")
+    if floor < fewest:
+        raise ValueError(f"h_min={floor!r} gives more than max_steps={DEFAULTS.max_steps} "
+                         f"samples over the horizon {span:g}; use h_min >= {fewest:.3g}")
     trial = _Trial(lambda hh: closed_loop(plant, phi, sampled(ctrl, hh), u_limits=u_limits,
                                           anti_windup=anti_windup, tracking_time=tracking_time),
                    grid, cases, _options(method, rtol, atol, measurement_noise))
