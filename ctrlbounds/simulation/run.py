@@ -258,9 +258,12 @@ class _Runner:
     def run_linear(self, T, X0, samples, watch, model):
         """The sampled run of ``x' = A x + B u + D f``: closed form, the stepper where unproven.
 
-        Returns a :class:`Trajectory`, or None when the closed form and the
-        stepper disagree about an exit at a sample (then the caller runs
-        :meth:`run`).  See :mod:`ctrlbounds.simulation.closed_form`.
+        Returns a :class:`Trajectory` (None when the first sample is outside).
+        Where the closed form is outside at a sample that the event stepper
+        saw the run reach inside (a run grazing its bound, the two apart by
+        the integration's tolerance), the stepper's verdict holds: the run
+        goes on from the sample before on :meth:`integrate` alone.  See
+        :mod:`ctrlbounds.simulation.closed_form`.
         """
         loop, phi, options = self.loop, self.phi, self.options
         self.limit = thresholds(phi, T[0], options.exit_margin)
@@ -300,10 +303,36 @@ class _Runner:
             if t_end is not None:
                 t_exit, exit_state, exit_sample = t_end, w_end, k
                 break
-        if t_exit is None and done < starts.size:
-            return None  # the closed form left at a sample the stepper did not see leave
+        if t_exit is None and done < starts.size:  # the stepper saw sample done - 1 end inside
+            return self._continue(T, snapped, edges, is_sample, knots, X, sample_of, U, Udem,
+                                  XI, Xs[done - 1], starts[done - 1], first[done - 1], watch,
+                                  prop)
         return self._linear_trajectory(T, snapped, knots, X, sample_of, U, Udem, XI, t_exit,
                                        exit_state, exit_sample, prop)
+
+    def _continue(self, T, snapped, edges, is_sample, knots, X, sample_of, U, Udem, XI,
+                  x_split, t_split, knot_split, watch, prop):
+        """The closed form before `t_split`, the stepper's sampled run from there on."""
+        loop = self.loop
+        before = snapped < t_split
+        k = int(sample_of[knot_split])
+        head = self._linear_trajectory(T[before], snapped[before], knots, X[: knot_split + 1],
+                                       sample_of, U, Udem, XI, None, None, None, prop)
+        later = edges >= t_split
+        w = loop.initial_state(x_split, XI[k], t_split)
+        t, W, owner, t_exit, _ = self.integrate(edges[later], is_sample[later], T[~before],
+                                                snapped[~before], w, watch)
+        x, y, demand, u, eps, xi = self.signals(t, W, owner)
+        margin = self.phi.margin(eps, t)
+        tail = self.extrema(t, W, owner)
+        join = lambda a, b: np.concatenate([a, b], axis=-1)  # noqa: E731
+        return Trajectory(
+            t=join(head.t, t), x=join(head.x, x), xi=join(head.xi, xi), y=join(head.y, y),
+            u=join(head.u, u), demand=join(head.demand, demand), eps=join(head.eps, eps),
+            margin=join(head.margin, margin), drift=np.zeros((self.phi.v, head.t.size + t.size)),
+            t_exit=t_exit, channel=None if t_exit is None else exit_channel(eps[:, -1], self.limit),
+            path="sampled", extrema=(min(head.extrema[0], tail[0]), max(head.extrema[1], tail[1]),
+                                     max(head.extrema[2], tail[2])))
 
     def _recursion(self, starts, ends, X0, Phi, Psi, S, counts, L):
         """The controller at every sample over the closed form; stops where y is outside."""
@@ -509,7 +538,7 @@ def run_loop(spec, loop, T, X0, signal, noise, options, watch):
         closed = runner.run_linear(T, X0, samples, watch, model)
         if closed is not None:
             return closed
-        runner = _Runner(spec, loop, signal, noise, options)
+        runner = _Runner(spec, loop, signal, noise, options)  # outside at the first sample
     t, W, owner, t_exit = runner.run(T, X0, samples, watch)
     x, y, demand, u, eps, xi = runner.signals(t, W, owner)
     margin = loop.phi.margin(eps, t)
