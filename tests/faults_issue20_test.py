@@ -72,3 +72,14 @@ def test_a_nan_from_a_sampled_controller_names_the_block():
     with pytest.raises(cb.BlockError, match=r"^the output u of the controller 'bad' returned a "
                                             r"non-finite value \[nan\] at t=0\.5"):
         cb.simulate(clsys, 2.0, x0=[0.2])
+
+
+@pytest.mark.parametrize("breakpoints, match", [
+    ([0.3, 0.3], r"^breakpoints must be distinct: 0\.3 is given twice"),
+    ([0.3, 3 * 0.1], r"^breakpoints must be distinct: 0\.3 and 0\.30000000000000004 are the "
+                     r"same restart"),
+])
+def test_breakpoints_given_twice_are_refused(breakpoints, match):
+    """Issue 19's bad input: a breakpoint given twice (or twice up to rounding)."""
+    with pytest.raises(ValueError, match=match):
+        cb.FunctionSignal(lambda t: 0.0 * t, breakpoints=breakpoints)

@@ -40,7 +40,7 @@ import _examples as ex
     ],
 )
 def test_declared_breakpoints_in_an_open_interval(t0, t1, expected):
-    s = FunctionSignal(np.cos, breakpoints=[2.0, 0.5, 1.0, 2.0])  # any order, duplicates
+    s = FunctionSignal(np.cos, breakpoints=[2.0, 0.5, 1.0])  # any order (a duplicate is refused)
     np.testing.assert_array_equal(s.breakpoints(t0, t1), expected)
 
 
@@ -55,7 +55,8 @@ def test_breakpoints_of_sums_and_maps():
     np.testing.assert_array_equal((mapped + hold).breakpoints(0.7, 1.6), [1.0, 1.5])
 
 
-_instants = st.lists(st.floats(-10.0, 10.0), max_size=8)
+_instants = st.lists(st.floats(-10.0, 10.0), max_size=8, unique=True).filter(
+    lambda times: np.all(np.diff(np.sort(times)) > 1e-12))  # one signal's are distinct
 
 
 @settings(max_examples=60, deadline=None)
@@ -142,7 +143,8 @@ def test_default_on_segment_takes_the_branch_of_the_segment():
 
 
 @settings(max_examples=40, deadline=None)
-@given(edges=st.lists(st.floats(0.01, 9.99), min_size=1, max_size=6, unique=True),
+@given(edges=st.lists(st.floats(0.01, 9.99), min_size=1, max_size=6, unique=True).filter(
+           lambda times: np.all(np.diff(np.sort(times)) > 1e-12)),   # distinct restarts
        levels=st.lists(st.floats(-5.0, 5.0), min_size=7, max_size=7))
 def test_declared_staircase_matches_the_hold(edges, levels):
     """A staircase callable with declared jumps integrates exactly as the same hold."""

@@ -73,6 +73,7 @@ from typing import Callable
 import numpy as np
 
 from .._validation import as_finite_scalar, as_positive, as_time_grid, as_vector
+from .schedule import MERGE_ULPS, merge_tolerance
 
 __all__ = [
     "Signal",
@@ -748,7 +749,15 @@ def _check_breakpoints(breakpoints):
         raise ValueError(f"breakpoints must be a 1-D array of times, got shape {bps.shape}")
     bps = np.atleast_1d(bps)
     _require_finite("breakpoints", bps)
-    return _readonly(np.unique(bps))
+    ordered = np.sort(bps)
+    close = np.flatnonzero(np.diff(ordered) <= merge_tolerance(ordered[1:]))
+    if close.size:
+        a, b = float(ordered[close[0]]), float(ordered[close[0] + 1])
+        given = f"{a!r} is given twice" if a == b else f"{a!r} and {b!r} are the same restart"
+        raise ValueError(
+            f"breakpoints must be distinct: {given} (times closer than {MERGE_ULPS} ulps are "
+            "one restart, ctrlbounds.simulation.schedule); give each breakpoint once")
+    return _readonly(ordered)
 
 
 @dataclass(frozen=True, eq=False, init=False, repr=False)
