@@ -193,3 +193,78 @@ def test_no_search_for_a_loop_that_leaves():
     got = cb.compare(build, {"idle": idle}, T, disturbance, searches=True)["idle"]
     assert not got.inside and got.t_exit > 0
     assert got.input_limit is None and got.sample_period is None
+
+
+# -- the certificate column ---------------------------------------------------------------------
+EX5_A, EX5_B, EX5_D, EX5_L = [[0, 1], [1, 2]], [[0], [1]], [[1], [1]], [[1, 2]]
+EX5_CORRIDOR = cb.scaled_corridor(cb.funnel(4.01, 0.1, 0.5), 0.8, 1.0)
+
+
+def build_example5(p, ctrl):
+    plant = cb.linear_plant(EX5_A, EX5_B, EX5_L, EX5_D)
+    return cb.closed_loop(plant, cb.eps_transform(EX5_CORRIDOR), ctrl), [2.0, 1.0]
+
+
+def test_theorem2_on_example5_is_certified_and_a_baseline_is_not():
+    ctrls = {"theorem2": cb.state_feedback(EX5_A, EX5_B, EX5_L, K=1.0),
+             "funnel": funnel(EX5_CORRIDOR, 1.0)}
+    result = cb.compare(build_example5, ctrls, T[:51], np.sin)
+    cert = result["theorem2"].certificate
+    assert cert.feasible and cert.theorem == "LMI_Th02" and result["theorem2"].certified
+    # the same LMI as Theorem 2's alone: K = -L B De = 1, alpha = K/2
+    np.testing.assert_allclose(cert.beta, cb.lmi.theorem2(1.0, 0.5).beta, rtol=1e-6)
+    assert result["theorem2"].certificate_reason.startswith("Theorem 2 LMI holds, beta=0.5")
+    assert result["funnel"].certificate is None and not result["funnel"].certified
+    assert result["funnel"].certificate_reason == "a baseline: no certificate of this law"
+    table = result.to_pandas()
+    assert table["certified"].tolist() == [True, False]
+    assert table.loc["funnel", "certificate_reason"] == "a baseline: no certificate of this law"
+    again = pickle.loads(pickle.dumps(result))
+    assert again["theorem2"].certificate.beta == cert.beta
+
+
+def test_a_law_on_a_plant_known_by_its_functions_gets_none_with_the_reason(comparison):
+    got = comparison["theorem3"]
+    assert got.certificate is None and not got.certified
+    assert got.certificate_reason.startswith("no certificate: a certificate needs the plant "
+                                             "and the controller as matrices")
+    assert "no plant matrices" in got.certificate_reason
+    assert comparison["cbf"].certificate_reason == "a baseline: no certificate of this law"
+
+
+def test_theorem3_on_a_linear_plant_is_certified_over_the_corridors_theta_box():
+    corridor = cb.Corridor(-1.0, 1.0)
+
+    def linear(p, ctrl):
+        plant = cb.linear_plant([[-1.0]], [[1.0]], [[1.0]])
+        return cb.closed_loop(plant, cb.eps_transform(corridor), ctrl), [0.0]
+
+    got = cb.compare(linear, {"theorem3": cb.output_feedback([[0.0]], [[-2.0]])}, 2.0)
+    assert got["theorem3"].certified and got["theorem3"].certificate.theorem == "(5_Th2)"
+    assert got["theorem3"].certificate_reason.startswith("Theorem 3 LMI holds, beta=")
+
+
+def _stable_degree2(p, ctrl):
+    plant = cb.linear_plant([[0, 1], [-1, -2]], [[0], [1]], [[1, 0]])
+    return cb.closed_loop(plant, cb.eps_transform(cb.Corridor(-1.0, 1.0)), ctrl), [0.2, 0.0]
+
+
+def test_theorem4_needs_its_gain_and_then_is_certified():
+    ctrl = cb.relative_degree_feedback(ct.tf([1.0], [1.0, 2.0, 1.0]), 3.0, 0.05, 0.5)
+    short = T[:51]
+    without = cb.compare(_stable_degree2, {"theorem4": ctrl}, short)["theorem4"]
+    assert without.certificate is None
+    assert without.certificate_reason.startswith("no certificate: Theorem 4 needs K=")
+    given = cb.compare(_stable_degree2, {"theorem4": ctrl}, short,
+                       certify={"theorem4": {"K": 3.0}})["theorem4"]
+    assert given.certified and given.certificate.theorem == "LMI_Th02"
+    assert given.certificate_reason.startswith("Theorem 4 LMI holds, beta=")
+
+
+def test_certify_false_asks_nothing_and_a_bad_certify_is_refused():
+    got = cb.compare(build_example5, {"t2": cb.state_feedback(EX5_A, EX5_B, EX5_L, K=1.0)},
+                     T[:11], certify=False)["t2"]
+    assert got.certificate is None and got.certificate_reason == "not asked (certify=False)"
+    with pytest.raises(TypeError, match=r"^certify must be a bool or a dict of name -> "
+                                        r"certify_box keyword arguments, got str$"):
+        cb.compare(build_example5, {"t2": funnel(EX5_CORRIDOR)}, T[:11], certify="yes")

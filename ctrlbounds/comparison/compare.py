@@ -5,6 +5,9 @@
 optionally the deployment searches) and collects one :class:`MethodResult`
 per controller into a :class:`Comparison`.  Nothing is recomputed here: the
 numbers are those the public functions return, reduced by :func:`_metrics`.
+The certificate of a law of Theorems 2-4 is :func:`ctrlbounds.lmi.certify_box`
+on the nominal point alone (:func:`_certificate`): "certified" means that an
+LMI holds, which is kept apart from what the simulation showed.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ import numpy as np
 from ..baselines.base import Baseline
 from ..deployment import largest_sample_period, smallest_input_limit
 from ..engine import SampledController
+from ..lmi import SolverUnavailableError, certify_box
+from ..lmi._cases import theorem_of
 from ..simulation import simulate
 from ..sweeps import sweep
 
@@ -27,7 +32,7 @@ __all__ = ["Comparison", "MethodResult", "compare"]
 #: The columns of :meth:`Comparison.to_pandas` (the scalar fields of :class:`MethodResult`).
 COLUMNS = ("inside", "t_exit", "min_margin", "min_relative_margin", "peak_u",
            "total_variation_u", "integral_u2", "fraction_inside", "n_cases", "input_limit",
-           "sample_period", "seconds")
+           "sample_period", "certified", "certificate_reason", "seconds")
 
 
 #: The sample-period search stops at ``span / SAMPLES_MAX``: below the 500000 steps
@@ -78,6 +83,15 @@ class MethodResult:
         the smallest period the simulator's default ``max_steps`` allows).
     seconds : float
         Wall time of the nominal run.
+    certificate : Certificate or None
+        :func:`ctrlbounds.lmi.certify_box` of the controller's law on the
+        nominal point's plant (Theorem 2, 3 or 4, the theorem its law
+        comes from); None when no certificate applies or none was asked.
+    certificate_reason : str
+        One line: why there is no certificate, or what it found
+        (``"Theorem 2 LMI holds, beta=0.5"``, ``"LMI infeasible: ..."``).
+    certified : bool
+        ``certificate.feasible``: an LMI holds (not a simulation).
     time, y, u, lower, upper : ndarray
         The nominal run's output times, ``y`` ``(v, M)``, ``u`` ``(m, M)``
         and the corridor's bounds ``(v, M)`` (for :meth:`Comparison.plot`).
@@ -103,11 +117,18 @@ class MethodResult:
     n_cases: Optional[int] = None
     input_limit: Optional[float] = None
     sample_period: Optional[float] = None
+    certificate: object = field(default=None, repr=False)
+    certificate_reason: str = "not asked (certify=False)"
     time: np.ndarray = field(default=None, repr=False)
     y: np.ndarray = field(default=None, repr=False)
     u: np.ndarray = field(default=None, repr=False)
     lower: np.ndarray = field(default=None, repr=False)
     upper: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def certified(self):
+        """An LMI certificate holds for this controller on the nominal plant."""
+        return bool(self.certificate is not None and self.certificate.feasible)
 
     def row(self):
         """The scalar results as a dict (one row of :meth:`Comparison.to_pandas`)."""
@@ -230,9 +251,43 @@ def _check_class(name, clsys, x0):
             raise ValueError(f"controllers[{name!r}]: {exc}") from None
 
 
+def _certificate(name, clsys, point, build, T, options):
+    """``(Certificate or None, reason)`` of one controller on the nominal point.
+
+    :func:`~ctrlbounds.lmi.certify_box` on the box of the nominal point
+    alone: it reads the loop's plant and law (``lmi._cases.case_blocks``),
+    picks the theorem the law comes from, and says why when it cannot.
+    A baseline is no law of the paper: None.  Never raises for a loop it
+    cannot read.
+    """
+    if isinstance(clsys.spec.controller, Baseline):
+        return None, "a baseline: no certificate of this law"
+    if build is None:
+        def one(p):
+            return clsys, None
+    else:
+        ctrl = clsys.spec.controller
+
+        def one(p):
+            return build(point, ctrl)
+    space = {k: [v] for k, v in point.items()} or {"nominal": [0.0]}
+    horizon = T if np.ndim(T) == 0 else np.asarray(T, dtype=float)
+    try:
+        cert = certify_box(one, space, T=horizon, **options)
+    except (TypeError, ValueError, SolverUnavailableError) as exc:
+        text = str(exc)
+        if text.startswith("build(") and "): " in text:   # certify_box names its build call
+            text = text.split("): ", 1)[1]
+        return None, f"no certificate: {text}"
+    theorem = theorem_of(clsys.spec.law)
+    if cert.feasible:
+        return cert, f"{theorem} LMI holds, beta={cert.beta:.4g} ({cert.theorem})"
+    return cert, f"LMI infeasible ({theorem}, {cert.status}): {cert.message}"
+
+
 def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n=64,
-            corners=False, seed=0, searches=False, method=None, rtol=None, atol=None,
-            progress=False):
+            corners=False, seed=0, searches=False, certify=True, method=None, rtol=None,
+            atol=None, progress=False):
     """Run several controllers on one plant and corridor.
 
     Parameters
@@ -268,6 +323,13 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n
         Also run :func:`~ctrlbounds.smallest_input_limit` and
         :func:`~ctrlbounds.largest_sample_period` on the nominal run
         (default False; each is a bisection of simulations).
+    certify : bool or dict, optional
+        Try the LMI certificate of each controller's law on the nominal
+        point's plant (default True; :func:`~ctrlbounds.lmi.certify_box`,
+        the theorem its law comes from).  A dict ``name -> keyword
+        arguments of certify_box`` certifies every controller and passes
+        those to the named ones (Theorem 4 needs ``{"K": ...}``, the gain
+        of (6_5), which the realized filter does not carry).
     method, rtol, atol : optional
         Passed to :func:`~ctrlbounds.simulate`, the sweep and the
         searches (None: their own defaults).
@@ -318,6 +380,9 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n
     options = {k: v for k, v in (("method", method), ("rtol", rtol), ("atol", atol))
                if v is not None}
     point = {} if point is None else dict(point)
+    if not isinstance(certify, (bool, dict)):
+        raise TypeError(f"certify must be a bool or a dict of name -> certify_box keyword "
+                        f"arguments, got {type(certify).__name__}")
     results = []
     for name, ctrl in controllers.items():
         clsys, start = (ctrl, None) if build is None else build(point, ctrl)
@@ -338,6 +403,10 @@ def compare(build, controllers, T, f=None, *, space=None, x0=None, point=None, n
             extra.update(input_limit=smallest_input_limit(*blocks, T, f, start, **options).value,
                          sample_period=largest_sample_period(
                              *blocks, T, f, start, h_min=span / SAMPLES_MAX, **options).value)
+        if certify is not False:
+            given = certify.get(name, {}) if isinstance(certify, dict) else {}
+            cert, reason = _certificate(name, clsys, point, build, T, given)
+            extra.update(certificate=cert, certificate_reason=reason)
         results.append(MethodResult(
             name=name, seconds=seconds, **_metrics(resp), **extra, time=_frozen(resp.time),
             y=_frozen(resp.signal("y")), u=_frozen(resp.signal("u")),
