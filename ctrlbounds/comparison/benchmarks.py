@@ -49,6 +49,7 @@ class Benchmark:
     build: object        # build(params, ctrl) -> (closed_loop, x0)
     controllers: dict
     f: object
+    certify: object = True   # compare's certify: True, or name -> certify_box arguments
 
 
 def _sin3(t):
@@ -116,7 +117,7 @@ def _degree2():
         build,
         {"theorem4": relative_degree_feedback(nominal, 3.0, 0.05, 0.5),
          "funnel": funnel(corridor, 1.0), "ppc": ppc(corridor, 1.0)},
-        _sin3)
+        _sin3, certify={"theorem4": {"K": 3.0}})     # the gain of (6_5) above
 
 
 def benchmarks():
@@ -158,8 +159,8 @@ def run_benchmarks(out, *, horizon=20.0, searches=False, points=2001, log=None):
         ran = {}
         for name, ctrl in bench.controllers.items():
             try:
-                ran[name] = compare(bench.build, {name: ctrl}, T, bench.f,
-                                    searches=searches).results[0]
+                ran[name] = compare(bench.build, {name: ctrl}, T, bench.f, searches=searches,
+                                    certify=bench.certify).results[0]
             except ValueError as exc:
                 if "needs" not in str(exc):
                     raise
