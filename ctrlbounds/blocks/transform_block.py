@@ -16,27 +16,15 @@ SATURATION_MARGIN = 1e-15
 def saturation_limit(phi, t=0.0, margin=SATURATION_MARGIN):
     """``|eps|`` at `margin` widths from either bound, per channel.
 
-    :meth:`Transform.exit_threshold` at the block's margin (the simulator's
-    exit test reads the same method at ``exit_margin``).
-
-    Parameters
-    ----------
-    phi : Transform
-    t : float or array_like, optional
-    margin : float, optional
-        A fraction of the width in ``(0, 1/2)`` (default ``1e-15``).
-
-    Returns
-    -------
-    ndarray
-        ``(v,)``, or ``(v, M)`` for ``M`` times.
+    :meth:`Transform.exit_threshold` at the block's margin (default
+    ``1e-15``; the simulator's exit test reads the same method at
+    ``exit_margin``).
 
     Examples
     --------
     >>> import ctrlbounds as cb
-    >>> phi = cb.eps_transform(cb.Corridor(1e6, 1e6 + 1), "logistic")
-    >>> round(float(saturation_limit(phi)[0]), 6)  # ln((1 - 1e-15) / 1e-15)
-    34.538776
+    >>> round(float(saturation_limit(cb.eps_transform(cb.Corridor(0.0, 1.0)))[0]), 4)
+    34.5388
     """
     return phi.exit_threshold(margin, t)
 

@@ -90,13 +90,12 @@ class ClosedLoopSpec:
         """``"matrix"`` (ctrlbounds' or linear blocks) or ``"functions"`` (user functions called)."""
         return "matrix" if self.fusable else "functions"
 
-    def loop(self, params=None, *, generic=False):
+    def loop(self, params=None):
         """The loop's right-hand sides: an :class:`~ctrlbounds.engine.loop.EpsLoop`.
 
         With `params` (python-control's parameters, over the blocks' own),
-        the blocks are read again with them.  `generic` is accepted for the
-        callers that ask for the functions' form (measurement noise); the
-        loop chooses its form from the blocks and the run mode itself.
+        the blocks are read again with them.  The loop chooses the form of its
+        right-hand side from the blocks and the run mode itself.
         """
         if params:
             plant = plant_dynamics(self.plant, params=params, output=self.output)

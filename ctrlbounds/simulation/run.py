@@ -174,20 +174,20 @@ def _snap(T, edges):
 class _Runner:
     """The segment loop of :func:`run_loop` and the signals of its pieces."""
 
-    def __init__(self, spec, loop, signal, noise, options):
+    def __init__(self, spec, loop, signal, noise, options, t0):
         self.loop, self.signal, self.noise, self.options = loop, signal, noise, options
         self.phi = loop.phi
         self.sampler = (Sampler(loop, spec.sample_period, spec.discrete, noise)
                         if spec.sampled else None)
-        self.limit = thresholds(self.phi, 0.0, options.exit_margin)
+        self.limit = thresholds(self.phi, t0, options.exit_margin)
+        self.budget = options.max_steps  # accepted steps left for the whole run
         self.pieces = []
 
     # -- integration ------------------------------------------------------------------
     def segments(self, T, samples):
         phi, loop = self.phi, self.loop
-        limits = getattr(loop, "limits", None)
         noise = None if self.sampler is not None else self.noise
-        inner = restart_schedule(T[0], T[-1], [self.signal, phi.corridor, noise, limits],
+        inner = restart_schedule(T[0], T[-1], [self.signal, phi.corridor, noise, loop.limits],
                                  extra=samples[1:])
         edges = np.concatenate([[T[0]], inner, [T[-1]]])
         return edges, _sample_edges(edges, samples)
@@ -195,7 +195,6 @@ class _Runner:
     def run(self, T, X0, samples, watch):
         """The whole run: ``(t, W, owner, t_exit)`` at the output times (owner: the piece)."""
         loop = self.loop
-        self.limit = thresholds(self.phi, T[0], self.options.exit_margin)
         w = loop.initial_state(X0[: loop.n], X0[loop.n:], T[0])
         edges, is_sample = self.segments(T, samples)
         t, W, owner, t_exit, _ = self.integrate(edges, is_sample, T, _snap(T, edges), w, watch)
@@ -210,7 +209,7 @@ class _Runner:
         loop, options = self.loop, self.options
         g = leaving(loop.eps, self.limit)
         times, states, owner, exit_time = [], [], [], None
-        budget, pending = options.max_steps, None
+        pending = None
         for j, (a, b) in enumerate(zip(edges[:-1].tolist(), edges[1:].tolist())):
             last = j == edges.size - 2
             mask = (snapped >= a) & ((snapped <= b) if last else (snapped < b))
@@ -227,10 +226,10 @@ class _Runner:
             ends = keep if keep.size and keep[-1] == b else np.append(keep, b)
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 seg = integrate_segment(rhs, (a, b), w, ends, g, method=options.method,
-                                        max_steps=budget, nodes=True,
+                                        max_steps=self.budget, nodes=True,
                                         watch=watch if watch.active else None,
                                         **options.solver_settings)
-            budget -= seg.steps
+            self.budget -= seg.steps
             self.pieces.append(_Piece(a, b, rhs, seg.nodes_t, seg.nodes_w, held))
             if seg.status != 0:
                 check_corridor_around(self.phi.corridor, seg.t[-1] if seg.t.size else a,
@@ -266,7 +265,6 @@ class _Runner:
         :mod:`ctrlbounds.simulation.closed_form`.
         """
         loop, phi, options = self.loop, self.phi, self.options
-        self.limit = thresholds(phi, T[0], options.exit_margin)
         edges, is_sample = self.segments(T, samples)
         snapped = _snap(T, edges)
         starts = edges[:-1][is_sample[:-1]]
@@ -450,7 +448,7 @@ class _Runner:
         if self.noise is not None:  # the controller read y + n: its demand point by point
             return loop.actuated_signals(t, W, self.signal, self.noise)
         x, y, demand, eps, xi = loop.signals(t, W, self.signal)
-        limits = getattr(loop, "limits", None)
+        limits = loop.limits
         if limits is None:
             return x, y, demand, demand, eps, xi
         lo, hi = limits.on(t)                            # the plant receives sat(demand)
@@ -530,7 +528,7 @@ def run_loop(spec, loop, T, X0, signal, noise, options, watch):
     -------
     Trajectory
     """
-    runner = _Runner(spec, loop, signal, noise, options)
+    runner = _Runner(spec, loop, signal, noise, options, T[0])
     samples = (sample_times(T, spec.sample_period, options.max_steps) if spec.sampled
                else np.zeros(0))
     model = spec.model
@@ -538,7 +536,7 @@ def run_loop(spec, loop, T, X0, signal, noise, options, watch):
         closed = runner.run_linear(T, X0, samples, watch, model)
         if closed is not None:
             return closed
-        runner = _Runner(spec, loop, signal, noise, options)  # outside at the first sample
+        runner = _Runner(spec, loop, signal, noise, options, T[0])  # outside at the first sample
     t, W, owner, t_exit = runner.run(T, X0, samples, watch)
     x, y, demand, u, eps, xi = runner.signals(t, W, owner)
     margin = loop.phi.margin(eps, t)

@@ -256,7 +256,7 @@ def simulate(clsys, T, f=None, x0=None, *, xi0=None, measurement_noise=None, par
     phi.corridor.check(T)
     if spec.limits is not None:
         spec.limits.check(T)
-    loop = spec.loop(params, generic=noise is not None)
+    loop = spec.loop(params)
     X0 = initial_states(clsys, x0, xi0)
     n_plant = spec.plant_dynamics.n
     check_initial(phi, loop.output(T[0], X0[:n_plant]), T[0])
