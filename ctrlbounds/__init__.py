@@ -84,7 +84,8 @@ from .deployment import (
 )
 from .sweeps import Choice, Interval, SweepCase, SweepInterrupted, SweepResult, sweep
 from .comparison import Comparison, MethodResult, compare
-from . import baselines, lmi
+from .design import Synthesis, synthesize
+from . import baselines, design, lmi
 
 __version__ = "0.2.0"
 
@@ -148,6 +149,8 @@ __all__ = [
     "SweepInterrupted",
     "SweepResult",
     "sweep",
+    "Synthesis",
+    "synthesize",
     "Comparison",
     "MethodResult",
     "compare",

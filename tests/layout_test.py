@@ -33,6 +33,7 @@ ROOMS = {
                    "integrators"},
     "plotting": {"simulation", "corridors", "transforms"},
     "baselines": {"corridors"},
+    "design": {"lmi", "blocks", "models", "transforms", "corridors", "families"},
     "comparison": {"baselines", "deployment", "simulation", "sweeps", "engine", "blocks",
                    "models", "transforms", "corridors", "integrators", "lmi", "families"},
 }

@@ -25,6 +25,8 @@ again in numpy and returns a frozen :class:`Certificate`.
 :func:`check_affinity`         which matrices each parameter enters, or
                                the entry that is not affine
 :func:`theta_sweep`            (5_Th2) pointwise over theta, eigenvalues of P
+:class:`Witness`               a plant no gain certifies (the limit of
+                               :func:`ctrlbounds.synthesize`)
 =============================  ==============================================
 
 What is certified, and the Example 6 finding: ``docs/certificates.md``.
@@ -38,6 +40,7 @@ from .region import CertifiedRegion, box_vertices, certified_region
 from .sdp.solve import SolverUnavailableError, check_solver, sdp_solvers
 from .subcorridor import SubCorridor, ThetaBounds, sub_corridor, theta_bounds
 from .sweep import ThetaSweep, theta_sweep
+from .witness import Witness
 from .theorem2 import theorem2, theorem2_beta_min, theorem2_eps_bound
 from .theorem3 import search_T, theorem3, theorem3_matrix, theorem3_max_eig
 from .zero_dynamics import ZeroDynamicsGain, zero_dynamics_gain
@@ -52,6 +55,7 @@ __all__ = [
     "SubCorridor",
     "ThetaBounds",
     "ThetaSweep",
+    "Witness",
     "ZeroDynamicsGain",
     "box_vertices",
     "certified_region",

@@ -494,8 +494,13 @@ def _vertex_table(points, names):
         return np.array(rows, dtype=object), tuple(cols)
 
 
-def _box3(build, box, rng, *, T1, T2, theta, T, alpha, convention, reduce, margin, solver,
-          fallback, solver_options):
+def _vertex_models(build, box, rng, reduce):
+    """The plants (5_Th2) must hold for over the box, with the checks of the vertex argument.
+
+    Returns ``(points, models, law, transforms, notes)``: the parameter points
+    after the exact reductions, their plant models, the (common) law, the
+    distinct transforms and what was reduced, in words.
+    """
     evaluator = _Evaluator(build, _plant_quantities)
     enters = _affinity(evaluator, box, rng)
     if reduce:
@@ -511,11 +516,15 @@ def _box3(build, box, rng, *, T1, T2, theta, T, alpha, convention, reduce, margi
         _check_interpolation(evaluator, box, values, list(box.intervals), rng)
     blocks = [evaluator.blocks(p) for p in points]
     models = [b[0] for b in blocks]
-    law = blocks[0][1]
+    return points, models, blocks[0][1], _distinct([b[2] for b in blocks]), notes
+
+
+def _box3(build, box, rng, *, T1, T2, theta, T, alpha, convention, reduce, margin, solver,
+          fallback, solver_options):
+    points, models, law, transforms, notes = _vertex_models(build, box, rng, reduce)
     model = models[0]
     K1 = law.Dy if law.Dy is not None else np.zeros((law.m, model.v))
     K2 = law.De
-    transforms = _distinct([b[2] for b in blocks])
     pts, theta_note = _theta_points(theta, T, transforms, model.v)
     alpha = DEFAULT_ALPHA3 if alpha is None else float(alpha)
     if not (np.isfinite(alpha) and alpha > 0):

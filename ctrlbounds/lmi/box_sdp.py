@@ -20,7 +20,7 @@ from .extended import _blocks
 from .sdp.solve import check_solution, solve_sdp
 from .theorem3 import _assemble, _precheck, theorem3_matrix
 
-__all__ = ["solve_box"]
+__all__ = ["solve_box", "search_products"]
 
 
 class _Layout:
@@ -49,30 +49,41 @@ class _Layout:
         return out
 
 
+def search_products(model, P1, p2, Y1, Y2, K1, K2, th, sign):
+    """``P A_e``, ``P G_e``, ``P D_e`` of (5_4) for ``P = diag(P1, diag(p2))``, ``Y = P T``.
+
+    With ``P2 = diag(p2)``, ``P2 Theta = Theta P2``, so ``P2 Theta T2 = Theta Y2``
+    and the products are linear in ``(P1, p2, Y1, Y2)`` for fixed gains, and
+    linear in ``(K1, K2, Y1, Y2)`` for a fixed ``P`` (numpy; ``PG`` is None
+    when ``k = 0``).
+    """
+    n, v, k, l = model.n, model.v, model.k, model.l
+    A, B, L, D = model.A, model.B, model.L, model.D
+    G = model.G if model.G is not None else np.zeros((n, 0))
+    Th = np.diag(th)
+    TP2 = Th @ np.diag(p2)
+    PA = np.block([
+        [P1 @ (A + B @ K1 @ L) + sign * Y1 @ L, P1 @ (B @ K2)],
+        [TP2 @ (L @ A + L @ B @ K1 @ L) + sign * Th @ Y2 @ L, TP2 @ (L @ B @ K2)],
+    ])
+    PG = np.vstack([P1 @ G, TP2 @ (L @ G)]) if k else None
+    top = [np.zeros((n, v)), -sign * Y1]
+    bottom = [-TP2, -sign * Th @ Y2]
+    if l:
+        top, bottom = [P1 @ D] + top, [TP2 @ (L @ D)] + bottom
+    return PA, PG, np.block([top, bottom])
+
+
 def _scaled_block(values, model, K1, K2, T1, T2, th, alpha, sign, C2EE, sx, search):
     """``W M W`` of (5_Th2) at scaled variables `values` (numpy; affine in them)."""
     n, v, k, l = model.n, model.v, model.k, model.l
     q = l + 2 * v
     S = np.diag(sx)
-    Th = np.diag(th)
-    A, B, L, D = model.A, model.B, model.L, model.D
-    G = model.G if model.G is not None else np.zeros((n, 0))
     beta = values["beta"]
     if search:
         P1, p2 = values["P1"], sx[n:] ** 2 * values["p2"]
-        P2 = np.diag(p2)
-        P = np.block([[P1, np.zeros((n, v))], [np.zeros((v, n)), P2]])
-        Y1, Y2 = values["Y1"], values["Y2"]
-        PA = np.block([
-            [P1 @ (A + B @ K1 @ L) + sign * Y1 @ L, P1 @ (B @ K2)],
-            [Th @ P2 @ (L @ A + L @ B @ K1 @ L) + sign * Th @ Y2 @ L, Th @ P2 @ (L @ B @ K2)],
-        ])
-        PG = np.vstack([P1 @ G, Th @ P2 @ (L @ G)]) if k else None
-        top = [np.zeros((n, v)), -sign * Y1]
-        bottom = [-Th @ P2, -sign * Th @ Y2]
-        if l:
-            top, bottom = [P1 @ D] + top, [Th @ P2 @ (L @ D)] + bottom
-        PD = np.block([top, bottom])
+        P = np.block([[P1, np.zeros((n, v))], [np.zeros((v, n)), np.diag(p2)]])
+        PA, PG, PD = search_products(model, P1, p2, values["Y1"], values["Y2"], K1, K2, th, sign)
     else:
         P = S @ values["P"] @ S
         ext = _blocks(model, K1, K2, T1, T2, th, sign)
