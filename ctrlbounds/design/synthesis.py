@@ -257,11 +257,11 @@ def synthesize(build, space, phi, *, law, objective, nominal=None, initial=None,
     Parameters
     ----------
     build : callable
-        ``build(params, ctrl) -> (closed_loop, x0)``: :func:`certify_box`'s
+        ``build(params, ctrl) -> (closed_loop, x0)``: :func:`~ctrlbounds.lmi.certify_box`'s
         builder with the controller as an argument, so that
         ``cb.sweep(lambda p: build(p, syn.controller), ...)`` runs the design.
     space : mapping
-        The box, as for :func:`certify_box` (intervals or lists).
+        The box, as for :func:`~ctrlbounds.lmi.certify_box` (intervals or lists).
     phi : Transform
         The coordinate change of the loop: its corridor sets the theta box
         (Theorem 3) and the sub-corridor (Theorem 2).
@@ -292,7 +292,7 @@ def synthesize(build, space, phi, *, law, objective, nominal=None, initial=None,
     iterations : int, optional
         Alternations per trial (Theorem 3; default 4).
     T1, T2, theta, T, alpha, convention, reduce, margin, solver, fallback, solver_options, seed
-        As for :func:`certify_box`.  The search's own SDPs use `solver`
+        As for :func:`~ctrlbounds.lmi.certify_box`.  The search's own SDPs use `solver`
         alone (an undecided step counts as not certified); the final
         certificate of Theorems 2 and 4 uses `fallback` too.
 
