@@ -231,3 +231,15 @@ def test_unknown_keyword_and_bad_phi():
     with pytest.raises(TypeError, match="phi must be a ctrlbounds Transform"):
         cb.synthesize(first_order, {"a": (-1.0, 0.0)}, "logistic", law="output_feedback",
                           objective="box", theta=THETA)
+
+
+def test_scale_limit_matches_the_synthesis_limit_and_refuses_a_nominal_outside():
+    """The public witness bisection (numpy) is the cap the box synthesis stops at."""
+    build = lambda p: two_state(p, cb.output_feedback([[0.0]], [[-1.0]]))  # noqa: E731
+    s, witness = cb.design.scale_limit(build, {"p": (-1.0, 1.0)}, {"p": 1.0})
+    assert s == pytest.approx(0.4975, abs=2e-4) and witness.zero.real >= -0.005
+    # a larger alpha asks more of the zero: the cap shrinks to (1 - alpha/2) / 2
+    s_big, _ = cb.design.scale_limit(build, {"p": (-1.0, 1.0)}, {"p": 1.0}, alpha=0.5)
+    assert s_big == pytest.approx(0.375, abs=2e-4)
+    with pytest.raises(ValueError, match="nominal"):
+        cb.design.scale_limit(build, {"p": (-1.0, 1.0)}, {"p": 2.0})

@@ -38,7 +38,8 @@ from ..lmi.box import (DEFAULT_ALPHA3, _as_box, _as_space, _check_nominal, _corn
                   certify_box, check_affinity, largest_certified_box)
 from ..lmi.sdp.certificate import Certificate
 from ..lmi.sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER
-from ..lmi.witness import Witness, worst_over
+from ..lmi.witness import Witness
+from .limits import scale_cap, witness_at
 
 __all__ = ["Synthesis", "synthesize", "LAWS", "OBJECTIVES", "DEFAULT_GAIN_BOUND"]
 
@@ -50,8 +51,6 @@ OBJECTIVES = ("box", "margin", "input")
 #: Default bound on the gains: ``||[K1 K2]||_F`` (Theorem 3) or ``K`` (Theorems 2, 4).
 #: Four times the paper's Example 6 gains (``||[K1 K2]||_F = 2.50``), three Example 7's ``K``.
 DEFAULT_GAIN_BOUND = 10.0
-#: Precision of the scale above which a witness exists (a numpy bisection).
-WITNESS_RESOLUTION = 1e-4
 #: Statuses of a :class:`Synthesis`.
 STATUSES = ("certified", "not_certified", "nonminimum_phase")
 
@@ -358,35 +357,6 @@ def synthesize(build, space, phi, *, law, objective, nominal=None, initial=None,
 
 
 # -- Theorem 3 --------------------------------------------------------------------------------
-def _witness_at(evaluator, box, nominal, s):
-    scaled = _as_box(_as_space(_scaled(box, nominal, s), box.choices)) if s is not None else box
-    points = [dict(scaled.center(), **c) for c in _corners(scaled, list(scaled.intervals))]
-    return worst_over([evaluator.blocks(p)[0] for p in points], points)
-
-
-def _scale_cap(evaluator, box, nominal, alpha):
-    """The largest scale without a witness (``Re z < -alpha/2``), the witness above it."""
-    def bad(s):
-        w = _witness_at(evaluator, box, nominal, s)
-        return (w, w is not None and w.zero.real >= -alpha / 2)
-
-    w1, bad1 = bad(1.0)
-    if not bad1:
-        return 1.0, None
-    w0, bad0 = bad(0.0)
-    if bad0:
-        return 0.0, w0
-    lo, hi, witness = 0.0, 1.0, w1
-    while hi - lo > WITNESS_RESOLUTION:
-        mid = 0.5 * (lo + hi)
-        w, is_bad = bad(mid)
-        if is_bad:
-            hi, witness = mid, w
-        else:
-            lo = mid
-    return lo, witness
-
-
 def _hypotheses3(witness, alpha):
     lines = ["(5_Th2) with P = diag(P1, P2), P2 diagonal (the structure under which T1, T2 "
              "are searched): any zero z of (A + G Delta, B, L), ||Delta|| <= C, needs "
@@ -429,14 +399,14 @@ def _output_feedback(build, gains, *, box, nominal, law, objective, design, gain
                     solver, solver_options)
     K1, K2 = np.asarray(gains["K1"], float), np.asarray(gains["K2"], float)
     if objective == "box":
-        cap, witness = _scale_cap(evaluator, box, nominal, alpha)
+        cap, witness = scale_cap(lambda p: evaluator.blocks(p)[0], box, nominal, alpha)
         if cap == 0.0:
             return _nmp(law, objective, gains, witness, alpha, design, "the nominal plant")
         scale, state, history = largest_scale(search, K1, K2, s_cap=cap, resolution=resolution,
                                               iterations=iterations)
         key, value, limit = scale, scale, cap
     else:
-        witness = _witness_at(evaluator, box, nominal, None)
+        witness = witness_at(lambda p: evaluator.blocks(p)[0], box, nominal, None)
         bound = None if witness is None else -2.0 * witness.zero.real
         if bound is not None and bound <= 0:
             return _nmp(law, objective, gains, witness, alpha, design, "the box")

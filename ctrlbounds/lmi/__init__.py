@@ -22,6 +22,7 @@ again in numpy and returns a frozen :class:`Certificate`.
 :func:`certify_box`            Theorems 2-4 over a box of *plants* (one P
                                at the vertices of ``build``'s space)
 :func:`largest_certified_box`  the largest scaling of such a box certified
+:func:`scaled_box`             the box ``nominal + s (box - nominal)``
 :func:`check_affinity`         which matrices each parameter enters, or
                                the entry that is not affine
 :func:`theta_sweep`            (5_Th2) pointwise over theta, eigenvalues of P
@@ -32,7 +33,7 @@ again in numpy and returns a frozen :class:`Certificate`.
 What is certified, and the Example 6 finding: ``docs/certificates.md``.
 """
 
-from .box import certify_box, check_affinity, largest_certified_box
+from .box import certify_box, check_affinity, largest_certified_box, scaled_box
 from .sdp.certificate import STATUSES, Certificate, map_status
 from .extended import ExtendedSystem, extended_matrices
 from .invariance import InvarianceCertificate, certify_invariance
@@ -65,6 +66,7 @@ __all__ = [
     "check_solver",
     "extended_matrices",
     "largest_certified_box",
+    "scaled_box",
     "map_status",
     "sdp_solvers",
     "search_T",

@@ -64,7 +64,7 @@ from .subcorridor import theta_bounds
 from .theorem2 import theorem2
 from .box_sdp import solve_box
 
-__all__ = ["AFFINITY_RTOL", "check_affinity", "certify_box", "largest_certified_box"]
+__all__ = ["AFFINITY_RTOL", "check_affinity", "certify_box", "largest_certified_box", "scaled_box"]
 
 #: Relative tolerance of the affinity check.
 AFFINITY_RTOL = 1e-10
@@ -663,6 +663,30 @@ def _as_space(intervals, choices):
         out[n] = (float(lo), float(hi)) if lo != hi else [float(lo)]
     out.update({n: list(v) for n, v in choices.items()})
     return out
+
+
+def scaled_box(space, nominal, s):
+    """The box ``nominal + s (box - nominal)``, as a space (what the box searches certify).
+
+    Parameters
+    ----------
+    space : mapping
+        Intervals ``name -> (low, high)`` and lists (the lists are kept as they are).
+    nominal : dict
+        A point of the box: a value for every interval parameter.
+    s : float
+        The scale, ``0 <= s <= 1`` (0: the nominal point; 1: the box).
+
+    Examples
+    --------
+    >>> scaled_box({"a": (-5.0, 0.0), "c": [1, 2]}, {"a": -1.0}, 0.5)
+    {'a': (-3.0, -0.5), 'c': [1, 2]}
+    """
+    s = float(s)
+    if not 0.0 <= s <= 1.0:
+        raise ValueError(f"the scale s must lie in [0, 1], got s={s!r}")
+    box = _as_box(space)
+    return _as_space(_scaled(box, _check_nominal(box, nominal), s), box.choices)
 
 
 def _check_nominal(box, nominal):
