@@ -191,6 +191,8 @@ class BatchLoop:
         if has_g:
             matrices["MG"] = [MG for _, MG in maps]
         self.law_maps = [control_rows(loop.law, loop.Wz, loop.Wy, loop.q) for loop in self.loops]
+        #: The law maps stacked, ``(N, m, size + v)``: the cases' ``u`` in one product.
+        self.law_stack = np.stack(self.law_maps)
         self.limited = specs[0].limits is not None
         if self.limited:
             # [M x'; xi'] = H_free [c; f] + [M B; 0] sat(U c): the input rows taken out of H

@@ -7,11 +7,13 @@ The group's right-hand side is :class:`~ctrlbounds.engine.batch.BatchLoop`;
 the terminal event, and returns per-case outcomes computed as
 :func:`ctrlbounds.simulate` does: margins from eps on the same output grid,
 the exit point appended, and the extrema along the whole trajectory
-(:class:`StepExtrema` at the solver's accepted steps, :func:`_dense_extrema`
+(:class:`StepExtrema` at the solver's accepted steps, :func:`_refine_extrema`
 between them).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -105,48 +107,74 @@ def _outcomes(loop, solution, limits, observed=None):
     eps (``phi.margin``), exactly, on the same output grid.  A case whose
     integration failed gets the failure message (the sweep then simulates
     it with ``cb.simulate``).  Cases that ran to the end are evaluated
-    together, one vectorized call per transform.
+    together: the samples in blocks of :data:`_OUTCOME_BLOCK` cases, one
+    vectorized call per transform, then the extrema between the samples of
+    all of them at once (:func:`_refine_extrema`).
     """
     outcomes = [None] * len(loop.loops)
     complete = np.flatnonzero(solution.status == 0)
+    pieces = []
     for k, phi in enumerate(loop.phis):
         mine = complete[loop.owner[complete] == k]
         # Blocks of cases keep the temporaries small (cache- and allocator-friendly).
         for rows in np.array_split(mine, max(1, -(-mine.size // _OUTCOME_BLOCK))):
-            for i, outcome in zip(rows.tolist(),
-                                  _complete_outcomes(loop, phi, solution, rows, observed)):
-                outcomes[i] = outcome
+            if rows.size:
+                pieces.append(_complete_outcomes(loop, phi, solution, rows, observed))
+    if pieces:
+        rows = np.concatenate([piece[0] for piece in pieces])
+        found = _refine_extrema(loop, rows, *(np.concatenate([piece[2][j] for piece in pieces])
+                                              for j in range(5)))
+        samples = [o for piece in pieces for o in piece[1]]
+        for i, sampled, extrema in zip(rows.tolist(), samples, found.tolist()):
+            outcomes[i] = _with_extrema(sampled, extrema)
     return [outcome if outcome is not None else _case_outcome(loop, i, solution, limits[i])
             for i, outcome in enumerate(outcomes)]
 
 
+def _with_extrema(sampled, extrema):
+    """`sampled` (an Outcome of the samples) with the trajectory's extrema ``(r, 3)`` row.
+
+    The rule of ``outcome(..., extrema=)``: an extremum replaces the samples' when
+    more extreme (`extrema` holds the minimised forms ``(margin, -|eps|, -|u|)``).
+    """
+    margin, eps, u = extrema[0], -extrema[1], -extrema[2]
+    return dataclasses.replace(sampled, min_margin=min(sampled.min_margin, margin),
+                               max_abs_eps=max(sampled.max_abs_eps, eps),
+                               max_abs_u=max(sampled.max_abs_u, u))
+
+
 def _complete_outcomes(loop, phi, solution, rows, observed=None):
-    """Outcomes of the cases `rows` (one transform, every output time), vectorized."""
-    if rows.size == 0:
-        return []
+    """The sampled outcomes of the cases `rows` (one transform, every output time).
+
+    Returns ``(rows, outcomes, intervals)``: the outcomes from the samples
+    alone and the intervals about each case's extremes
+    (:func:`_extreme_intervals`), for :func:`_refine_extrema`.
+    """
     nz, n = loop.nz, loop.n
     w = solution.y[rows[0]:rows[-1] + 1]                               # (r, size, M)
     if w.shape[0] != rows.size:
         w = solution.y[rows]
     eps = w[:, nz:n]
     y, margin = phi.output_and_margin(eps, solution.t)
-    U = np.stack([loop.law_maps[i] for i in rows.tolist()])             # (r, m, size + v)
+    U = loop.law_stack[rows]                                           # (r, m, size + v)
     size = w.shape[1]
     u = loop.applied((np.einsum("rmk,rkt->rmt", U[:, :, :size], w)
                       + np.einsum("rmk,rkt->rmt", U[:, :, size:], y)), rows)   # (r, m, M)
     Wz = np.stack([loop.loops[i].Wz for i in rows.tolist()])            # (r, n, nz)
     Wy = np.stack([loop.loops[i].Wy for i in rows.tolist()])            # (r, n, v)
     x = np.einsum("rnk,rkt->rnt", Wz, w[:, :nz]) + np.einsum("rnk,rkt->rnt", Wy, y)
-    extrema = _dense_extrema(loop, solution.t, w, rows,
-                             (margin.min(axis=1), np.abs(eps).max(axis=1),
-                              np.abs(u).max(axis=1) if u.shape[1] else np.zeros(margin[:, 0].shape)),
-                             observed)
-    return [outcome(margin[r], u[r], eps[r], None, None, x[r], extrema=extrema[r])
-            for r in range(rows.size)]
+    series = (margin.min(axis=1), np.abs(eps).max(axis=1),
+              np.abs(u).max(axis=1) if u.shape[1] else np.zeros(margin[:, 0].shape))
+    intervals = _extreme_intervals(solution.t, w, rows, series, observed)
+    return rows, [outcome(margin[r], u[r], eps[r], None, None, x[r]) for r in range(rows.size)], \
+        intervals
 
 
 #: Steps of each level of the dense re-integration about a case's extreme.
 _DENSE_STEPS = 32
+
+#: Cases per block of the dense re-integration (``3 (_DENSE_STEPS + 1)`` states each).
+_REFINE_BLOCK = 4096
 
 
 class StepExtrema:
@@ -159,7 +187,7 @@ class StepExtrema:
     (the solvers' ``observe``), it keeps per case and per quantity (the
     smallest margin, the largest ``|eps|``, the largest ``|u|``) the best
     value at a step's end, the step's start (time and state) and the end of
-    the step after it, the interval where :func:`_dense_extrema` looks.
+    the step after it, the interval where :func:`_refine_extrema` looks.
     """
 
     def __init__(self, loop):
@@ -196,37 +224,36 @@ def _measure(loop, states, times, cases):
     owners = loop.owner[cases]
     with np.errstate(all="ignore"):
         for k, phi in enumerate(loop.phis):
-            mine = np.flatnonzero(owners == k)
-            if mine.size:
-                flat = np.ascontiguousarray(eps[mine].transpose(1, 0, 2)).reshape(v, -1)
+            mine = np.flatnonzero(owners == k) if len(loop.phis) > 1 else slice(None)
+            flat = np.ascontiguousarray(eps[mine].transpose(1, 0, 2)).reshape(v, -1)
+            if flat.size:
                 at = times[mine].reshape(-1)
-                y[mine] = phi.phi(flat, at).reshape(v, mine.size, P).transpose(1, 0, 2)
-                margin[mine] = phi.margin(flat, at).reshape(v, mine.size, P).transpose(1, 0, 2)
-        U = np.stack([loop.law_maps[i] for i in cases.tolist()])
+                count = flat.shape[1] // P
+                y[mine] = phi.phi(flat, at).reshape(v, count, P).transpose(1, 0, 2)
+                margin[mine] = phi.margin(flat, at).reshape(v, count, P).transpose(1, 0, 2)
+        U = loop.law_stack[cases]
         u = loop.applied(np.einsum("rmk,rkt->rmt", U[:, :, :size], states)
                          + np.einsum("rmk,rkt->rmt", U[:, :, size:], y), cases)
     peak_u = np.abs(u).max(axis=1) if u.shape[1] else np.zeros((r, P))
     return np.stack([margin.min(axis=1), -np.abs(eps).max(axis=1), -peak_u])  # (3, r, P)
 
 
-def _dense_extrema(loop, t, w, rows, series, observed=None):
-    """``(min margin, max|eps|, max|u|)`` per case between the output times too.
+def _extreme_intervals(t, w, rows, series, observed=None):
+    """Where each case's extremes lie: ``(found, t_lo, t_hi, w_lo, w_hi)``.
 
     The verdict's rule (:func:`~ctrlbounds.simulation.verdict.trajectory_extrema`)
     on the batch path: the extreme is taken over the output times and the
-    solver's accepted steps (`observed`, a :class:`StepExtrema`); about the
-    extreme one, the two intervals next to it are integrated again, all
-    cases and the three quantities at once, by classical Runge-Kutta in
-    :data:`_DENSE_STEPS` steps on the same right-hand side, then again in
-    as many steps about the best point, which a parabola polishes.  A
-    re-integration that does not land on the solver's own state at the
-    interval's end (to ``1e-6`` relative) is not used.
+    solver's accepted steps (`observed`, a :class:`StepExtrema`); `found`
+    ``(r, 3)`` holds it (minimised forms ``(margin, -|eps|, -|u|)``), the
+    others the interval about it, one row per case and quantity
+    (quantity-major: rows ``q r + i``), where :func:`_refine_extrema` looks.
     """
     r, M = rows.size, t.size
     found = np.column_stack([series[0].min(axis=1), -series[1].max(axis=1),
                              -series[2].max(axis=1)])                        # (r, 3), minimised
-    if M < 2:
-        return [(a, -b, -c) for a, b, c in found]
+    if M < 2:  # no interval about a sample: nothing to refine
+        none = np.full((r, 3), np.nan)
+        return found, none, none, np.full((r, 3, w.shape[1]), np.nan), np.full((r, 3, w.shape[1]), np.nan)
     index = np.concatenate([np.argmin(series[0], axis=1), np.argmax(series[1], axis=1),
                             np.argmax(series[2], axis=1)])                   # (3r,)
     quantity, case = np.repeat(np.arange(3), r), np.tile(np.arange(r), 3)
@@ -238,6 +265,38 @@ def _dense_extrema(loop, t, w, rows, series, observed=None):
         t_lo[better], t_hi[better] = observed.t_lo[pick], observed.t_hi[pick]
         w_lo[better], w_hi[better] = observed.w_lo[pick], observed.w_hi[pick]
         found[case[better], quantity[better]] = observed.best[pick]
+    return found, t_lo.reshape(3, r).T, t_hi.reshape(3, r).T, \
+        w_lo.reshape(3, r, -1).transpose(1, 0, 2), w_hi.reshape(3, r, -1).transpose(1, 0, 2)
+
+
+def _refine_extrema(loop, rows, found, t_lo, t_hi, w_lo, w_hi):
+    """The extremes `found` ``(r, 3)`` of the cases `rows` polished between the samples.
+
+    About each extreme (the intervals of :func:`_extreme_intervals`, ``(r, 3)``
+    and ``(r, 3, d)``), the two intervals next to it are integrated again,
+    all cases and the three quantities at once (in blocks of
+    :data:`_REFINE_BLOCK` cases), by classical Runge-Kutta in
+    :data:`_DENSE_STEPS` steps on the same right-hand side, then again in
+    as many steps about the best point, which a parabola polishes.  A
+    re-integration that does not land on the solver's own state at the
+    interval's end (to ``1e-6`` relative) is not used.  Returns the
+    polished ``(r, 3)`` minimised forms.
+    """
+    found = found.copy()
+    if t_lo.size == 0:
+        return found
+    for block in np.array_split(np.arange(rows.size), -(-rows.size // _REFINE_BLOCK)):
+        found[block] = _refine_block(loop, rows[block], found[block], t_lo[block],
+                                     t_hi[block], w_lo[block], w_hi[block])
+    return found
+
+
+def _refine_block(loop, rows, found, t_lo, t_hi, w_lo, w_hi):
+    """:func:`_refine_extrema` of one block (rows quantity-major inside)."""
+    r = rows.size
+    t_lo, t_hi = t_lo.T.ravel(), t_hi.T.ravel()                              # (3r,)
+    w_lo, w_hi = w_lo.transpose(1, 0, 2).reshape(3 * r, -1), w_hi.transpose(1, 0, 2).reshape(3 * r, -1)
+    quantity, case = np.repeat(np.arange(3), r), np.tile(np.arange(r), 3)
     grid, states = _rk4(loop, t_lo, t_hi, w_lo, rows[case])                 # (3r, P), (3r, d, P)
     landed = np.all(np.abs(states[:, :, -1] - w_hi) <= 1e-6 * (1.0 + np.abs(w_hi)), axis=1)
     landed &= np.all(np.isfinite(states[:, :, -1]), axis=1) & (t_hi > t_lo)
@@ -249,7 +308,7 @@ def _dense_extrema(loop, t, w, rows, series, observed=None):
     values = _measure(loop, states, grid, rows[case])[quantity, np.arange(3 * r)]
     for i in np.flatnonzero(landed).tolist():
         found[case[i], quantity[i]] = min(found[case[i], quantity[i]], _lowest(grid[i], values[i]))
-    return [(a, -b, -c) for a, b, c in found]
+    return found
 
 
 def _rk4(loop, t_lo, t_hi, X, cases):
