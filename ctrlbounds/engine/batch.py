@@ -313,11 +313,18 @@ class BatchLoop:
         return w, y, p, d_t, picked, lin, x
 
     def _rhs(self, X, parts):
-        nz, n = self.nz, self.n
         _, _, p, d_t, _, out, _ = self._parts(X, parts)
-        # (2_3); d_eps underflows to 0 only far beyond the exit threshold.
-        out[nz:n] = (out[nz:n] - d_t) / np.maximum(p, _TINY)
-        return out.T
+        return self._eps_rates(out, p, d_t).T
+
+    def _eps_rates(self, lin, p, d_t):
+        """``w'`` on columns from the linear part: the eps rows ``(L x' - dPhi/dt) / (dPhi/deps)``.
+
+        Eq. (2_3); ``dPhi/deps`` underflows to 0 only far beyond the exit threshold.
+        Overwrites and returns `lin`.
+        """
+        nz, n = self.nz, self.n
+        lin[nz:n] = (lin[nz:n] - d_t) / np.maximum(p, _TINY)
+        return lin
 
     def rhs(self, t, X, cases):
         """``w'`` of the rows ``X`` (rows, size) of cases `cases` at times `t`."""
@@ -326,7 +333,14 @@ class BatchLoop:
     __call__ = rhs
 
     def jacobian(self, t, X, cases):
-        """``dw'/dw`` of the rows, shape (rows, size, size).
+        """``dw'/dw`` of the rows, shape (rows, size, size) (:meth:`rhs_and_jacobian`)."""
+        return self.rhs_and_jacobian(t, X, cases)[1]
+
+    def rhs_and_jacobian(self, t, X, cases):
+        """``(w', dw'/dw)`` of the rows, shapes (rows, size) and (rows, size, size).
+
+        Both from one evaluation of the time parts and the linear part (the
+        stiff solver needs both at the start of a step).
 
         Exact but for the nonlinearity's Jacobian (a forward difference).
         The eps rows are ``r / p`` with ``r = (L x')`` minus ``dPhi/dt`` and
@@ -360,7 +374,8 @@ class BatchLoop:
         J[nz:n] /= p_safe[:, None]
         diagonal = np.arange(v)
         J[nz + diagonal, nz + diagonal] -= dt_deps + rate * dlogp
-        return J.transpose(2, 0, 1)
+        lin[nz:n] = rate
+        return lin.T, J.transpose(2, 0, 1)
 
     def applied(self, u, cases):
         """``sat(u)`` of ``(r, m, M)`` demands of the cases `cases`: what the plants received."""

@@ -233,8 +233,17 @@ def _point_jacobians(problem, state, cases):
     t = np.minimum(t, problem.limits[state.seg[cases]])
     with np.errstate(all="ignore"):
         if problem.jac is not None:
-            state.f[cases] = _driver.call_rhs(problem, state, cases, t, y)
-            jac = np.asarray(problem.jac(t, y, cases), dtype=float)
+            jac = problem.jac(t, y, cases)
+            if isinstance(jac, tuple):  # (f, df/dy) from one evaluation
+                f, jac = (np.asarray(a, dtype=float) for a in jac)
+                if f.shape != y.shape:
+                    raise ValueError(f"jac(t, x, cases) returned f of shape {f.shape} for x of "
+                                     f"shape {y.shape}; return (f, J) or J alone")
+                state.f[cases] = f
+                state.nfev[cases] += 1
+            else:
+                state.f[cases] = _driver.call_rhs(problem, state, cases, t, y)
+            jac = np.asarray(jac, dtype=float)
             if jac.shape != (n, d, d):
                 raise ValueError(f"jac(t, x, cases) must return an array of shape {(n, d, d)} "
                                  f"for x of shape {y.shape}, got shape {jac.shape}")
@@ -314,15 +323,16 @@ def _newton_matrices(tab, jac, h):
     return real, cplx, ok_real & np.all(ok_cplx, axis=1)
 
 
-def _solve_transformed(tab, inv_real, inv_cplx, h, G, W):
-    """Newton increments ``dW`` of the transformed system, (n, s, d)."""
+def _solve_transformed(tab, inv_real, inv_cplx, mu, mu_c, G, W):
+    """Newton increments ``dW`` of the transformed system, (n, s, d).
+
+    `mu` ``(n, 1)`` and `mu_c` ``(n, p, 1)`` are the shifts over ``h``.
+    """
     dW = np.empty_like(W)
-    dW[:, 0] = np.einsum("nij,nj->ni", inv_real,
-                         G[:, 0] - (tab.mu_real / h)[:, None] * W[:, 0])
+    dW[:, 0] = np.einsum("nij,nj->ni", inv_real, G[:, 0] - mu * W[:, 0])
     Gc = G[:, 1::2] + 1j * G[:, 2::2]                                   # (n, p, d)
     Wc = W[:, 1::2] + 1j * W[:, 2::2]
-    step = np.einsum("npij,npj->npi", inv_cplx,
-                     Gc - (tab.mu_complex[None, :] / h[:, None])[:, :, None] * Wc)
+    step = np.einsum("npij,npj->npi", inv_cplx, Gc - mu_c * Wc)
     dW[:, 1::2], dW[:, 2::2] = step.real, step.imag
     return dW
 
@@ -363,49 +373,104 @@ def _newton(problem, state, cases, h, Z0, scale, inv_real, inv_cplx):
     iterations at least; on the corridor loops this saves about one
     iteration per step.
 
+    The rows still iterating are kept as a compact working set
+    (:class:`_NewtonRows`), so an iteration costs a fixed number of
+    batched operations; rows leave it when they converge or fail.
+
     Returns ``(converged, n_iter, Z, rate)`` per row of `cases`.
     """
     tab = problem.tableau
     s, maxiter, tol = tab.stages, tab.newton_maxiter, problem.newton_tol
-    t, y = state.t[cases], state.y[cases]
-    n, d = y.shape
+    t = state.t[cases]
+    n, d = cases.size, state.y.shape[1]
     t_lim = problem.limits[state.seg[cases]]
-    W = np.matmul(tab.TI, Z0)
-    Z = Z0.copy()
-    converged = np.zeros(n, dtype=bool)
-    n_iter = np.zeros(n, dtype=int)
-    rate = np.full(n, np.nan)
-    norm_old = np.full(n, np.nan)
-    faccon = np.maximum(state.faccon[cases], _UROUND) ** 0.8
-    todo = np.arange(n)
     stages = _stage_function(problem, state, np.repeat(cases, s),
                              np.minimum((t[:, None] + h[:, None] * tab.c).ravel(),
                                         np.repeat(t_lim, s)))
+    out = _NewtonResult(n, Z0)
+    work = _NewtonRows(tab, state.y[cases], Z0, h, scale, inv_real, inv_cplx,
+                       np.maximum(state.faccon[cases], _UROUND) ** 0.8)
+    rows = None  # stage rows of the working set; None: all
     for k in range(maxiter):
-        if todo.size == 0:
-            break
-        r = slice(None) if todo.size == n else todo
-        m = todo.size
-        rows = None if todo.size == n else (todo[:, None] * s + np.arange(s)).ravel()
+        m = work.index.size
         with np.errstate(all="ignore"):
-            F = stages((y[r, None, :] + Z[r]).reshape(-1, d), rows).reshape(m, s, d)
-            finite = np.all(np.isfinite(F.reshape(m, -1)), axis=1)
-            dW = _solve_transformed(tab, inv_real[r], inv_cplx[r], h[r], np.matmul(tab.TI, F), W[r])
-            dW_norm = _driver.rms((dW / scale[r, None, :]).reshape(m, -1))
-            rate_k = dW_norm / norm_old[r]
-            diverging = (rate_k >= 1) | (rate_k ** (maxiter - k) / (1 - rate_k) * dW_norm > tol)
-            if k > 0:
-                faccon[r] = rate_k / (1 - rate_k)
-            done = (dW_norm == 0) | (faccon[r] * dW_norm < tol)
-        moving = finite & ~diverging
-        rows = todo[moving]
-        W[rows] += dW[moving]
-        Z[rows] = np.matmul(tab.T, W[rows])
-        n_iter[todo], rate[todo], norm_old[todo] = k + 1, rate_k, dW_norm
-        converged[todo[moving & done]] = True
-        todo = todo[moving & ~done]
-    state.faccon[cases[converged]] = faccon[converged]
-    return converged, n_iter, Z, rate
+            F = stages((work.y[:, None, :] + work.Z).reshape(-1, d), rows).reshape(m, s, d)
+            dW = _solve_transformed(tab, work.inv_real, work.inv_cplx, work.mu, work.mu_c,
+                                    np.matmul(tab.TI, F), work.W)
+            dW_norm = _driver.rms((dW / work.scale[:, None, :]).reshape(m, -1))
+            finite = np.isfinite(dW_norm)
+            if k == 0:
+                rate_k = np.full(m, np.nan)
+                moving = finite
+            else:
+                rate_k = dW_norm / work.norm_old
+                diverging = (rate_k >= 1) | (rate_k ** (maxiter - k) / (1 - rate_k) * dW_norm > tol)
+                moving = finite & ~diverging
+                work.faccon = rate_k / (1 - rate_k)
+            done = (dW_norm == 0) | (work.faccon * dW_norm < tol)
+        work.step(tab, dW, moving)
+        work.norm_old, work.rate = dW_norm, rate_k
+        going = moving & ~done
+        if not going.all():
+            out.record(work, ~going, moving & done, k + 1, rate_k)
+            work = work.subset(going)
+            if work.index.size == 0:
+                break
+            rows = (work.index[:, None] * s + np.arange(s)).ravel()
+    else:
+        out.record(work, np.ones(work.index.size, dtype=bool), np.zeros(work.index.size, bool),
+                   maxiter, work.rate)
+    state.faccon[cases[out.converged]] = out.faccon[out.converged]
+    return out.converged, out.n_iter, out.Z, out.rate
+
+
+class _NewtonRows:
+    """The working set of :func:`_newton`: the rows still iterating, compacted."""
+
+    def __init__(self, tab, y, Z, h, scale, inv_real, inv_cplx, faccon):
+        self.index = np.arange(y.shape[0])
+        self.y, self.Z, self.scale = y, Z.copy(), scale
+        self.inv_real, self.inv_cplx, self.faccon = inv_real, inv_cplx, faccon
+        self.W = np.matmul(tab.TI, Z)
+        self.mu = (tab.mu_real / h)[:, None]                              # (m, 1)
+        self.mu_c = (tab.mu_complex[None, :] / h[:, None])[:, :, None]    # (m, p, 1)
+        self.norm_old = self.rate = None
+
+    def step(self, tab, dW, moving):
+        """Apply the increments of the rows `moving` (the others keep their iterate)."""
+        if moving.all():
+            self.W += dW
+            self.Z = np.matmul(tab.T, self.W)
+        else:
+            self.W[moving] += dW[moving]
+            self.Z[moving] = np.matmul(tab.T, self.W[moving])
+
+    def subset(self, keep):
+        """The working set of the rows `keep` (a mask)."""
+        new = object.__new__(_NewtonRows)
+        for name in ("index", "y", "Z", "scale", "inv_real", "inv_cplx", "faccon", "W", "mu",
+                     "mu_c", "norm_old", "rate"):
+            setattr(new, name, getattr(self, name)[keep])
+        return new
+
+
+class _NewtonResult:
+    """What :func:`_newton` returns, filled as rows leave the working set."""
+
+    def __init__(self, n, Z0):
+        self.converged = np.zeros(n, dtype=bool)
+        self.n_iter = np.zeros(n, dtype=int)
+        self.rate = np.full(n, np.nan)
+        self.faccon = np.zeros(n)
+        self.Z = np.empty_like(Z0)
+
+    def record(self, work, leaving, converged, n_iter, rate):
+        """Rows `leaving` of `work` (masks) end after `n_iter` iterations."""
+        rows = work.index[leaving]
+        self.Z[rows] = work.Z[leaving]
+        self.n_iter[rows], self.rate[rows] = n_iter, rate[leaving]
+        self.faccon[rows] = work.faccon[leaving]
+        self.converged[work.index[converged]] = True
 
 
 def _initial_guess(problem, state, cases, h):
@@ -565,9 +630,10 @@ def solve_batch_radau(rhs, t_span, y0, *, t_eval, rtol=1e-6, atol=1e-9, breakpoi
         Initial step of the first segment (default: scipy's selection
         rule); at later segments a case continues with its last step.
     jac : callable, optional
-        ``jac(t, x, cases) -> (n, d, d)``, ``df/dx`` of each row; by
-        default forward differences (the Jacobian only drives the Newton
-        iterations, not the accuracy).
+        ``jac(t, x, cases) -> (n, d, d)``, ``df/dx`` of each row, or
+        ``-> (f, df/dx)`` with ``f = rhs(t, x, cases)`` too, when the two
+        share work; by default forward differences (the Jacobian only
+        drives the Newton iterations, not the accuracy).
     stages : {3, 5, 7}, optional
         Number of stages ``s`` (order ``2 s - 1``); 3 is scipy's Radau.
         The default 7 takes the fewest steps on the corridor loops of the

@@ -94,7 +94,7 @@ def run_group(specs, x0s, T, signal, *, method, rtol, atol, exit_margin, callbac
         loop, (T[0], T[-1]), loop.initial_states(x0s, T[0]), t_eval=T, rtol=rtol,
         atol=atol, breakpoints=cuts, event=leaving_batch(slice(loop.nz, loop.n), limits),
         observe=observed,
-        **({"jac": loop.jacobian, "callback": callback} if method == "Radau" else {}),
+        **({"jac": loop.rhs_and_jacobian, "callback": callback} if method == "Radau" else {}),
     )
     return _outcomes(loop, solution, limits, observed)
 
