@@ -189,6 +189,9 @@ def test_batch_jacobian_matches_central_differences(sigmoid):
         numeric[:, :, j] = (loop.rhs(t, X + step, cases) - loop.rhs(t, X - step, cases)) \
             / (2 * step[:, j])[:, None]
     np.testing.assert_allclose(J, numeric, rtol=2e-6, atol=1e-6 * np.abs(numeric).max())
+    f, J_both = loop.rhs_and_jacobian(t, X, cases)   # one evaluation, the same values
+    np.testing.assert_array_equal(f, loop.rhs(t, X, cases))
+    np.testing.assert_array_equal(J_both, J)
 
 
 def user_plant_build(p):
@@ -413,6 +416,34 @@ def test_radau_bad_arguments():
 
     with pytest.raises(ValueError, match=r"^rhs\(t, x, cases\) must return an array of shape"):
         solve_batch_radau(Fixed(), (0.0, 1.0), np.ones((2, 1)), t_eval=[0.0, 1.0])
+
+
+def test_radau_jac_may_return_f_too():
+    """``jac -> (f, J)`` (one evaluation for both) gives the run of ``jac -> J``; bad f refused."""
+    mu = np.array([1.0, 30.0, 1000.0])
+
+    def rhs(t, x, cases):
+        return np.column_stack([x[:, 1], mu[cases] * (1 - x[:, 0] ** 2) * x[:, 1] - x[:, 0]])
+
+    def jac(t, x, cases):
+        m = mu[cases]
+        return np.stack([np.column_stack([np.zeros_like(m), np.ones_like(m)]),
+                         np.column_stack([-2 * m * x[:, 0] * x[:, 1] - 1, m * (1 - x[:, 0] ** 2)])],
+                        axis=1)
+
+    args = (rhs, (0.0, 2.0), np.tile([2.0, 0.0], (3, 1)))
+    options = dict(t_eval=np.linspace(0.0, 2.0, 5), rtol=1e-8, atol=1e-10)
+    plain = solve_batch_radau(*args, jac=jac, **options)
+    both = solve_batch_radau(*args, jac=lambda t, x, cases: (rhs(t, x, cases), jac(t, x, cases)),
+                             **options)
+    assert plain.status.tolist() == [0, 0, 0]
+    np.testing.assert_array_equal(both.y, plain.y)
+    np.testing.assert_array_equal(both.nfev, plain.nfev)
+    ref = solve_ivp(lambda t, x: rhs(t, x[None], np.array([2]))[0], (0.0, 2.0), [2.0, 0.0],
+                    method="Radau", t_eval=options["t_eval"], rtol=1e-11, atol=1e-13)
+    np.testing.assert_allclose(plain.y[2], ref.y, rtol=1e-6, atol=1e-8)
+    with pytest.raises(ValueError, match=r"returned f of shape \(3, 1\) for x of shape \(3, 2\)"):
+        solve_batch_radau(*args, jac=lambda t, x, cases: (x[:, :1], jac(t, x, cases)), **options)
 
 
 def test_radau_events_match_scipy():
