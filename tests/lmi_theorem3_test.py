@@ -435,3 +435,29 @@ def test_theta_sweep_table_and_plot():
     assert len(ax.get_lines()) == 3
     with pytest.raises(ValueError, match="scales must be a non-empty vector"):
         lmi.theta_sweep(tri_plant(), K1, K2, T1_for(0.0), T2, [1.0], 0.5, scales=[0.5])
+
+
+@pytest.mark.parametrize("sigmoid, theta_of", [
+    ("logistic", lambda e, w: 4 * np.cosh(e / 2) ** 2 / w),          # ERRATA.md 4
+    ("rational", lambda e, w: 2 * (1 + np.abs(e)) ** 2 / w),         # 1/deps, width w
+])
+def test_theta_bounds_of_a_strip_against_closed_forms(sigmoid, theta_of):
+    corridor = cb.Corridor(lambda t: -1.0 - np.exp(-t), lambda t: 1.0 + 0.0 * t)
+    phi = cb.eps_transform(corridor, sigmoid=sigmoid)
+    t = np.linspace(0.0, 5.0, 11)
+    width = 2.0 + np.exp(-t)
+    tb = lmi.theta_bounds(phi, t, n=1.5)
+    np.testing.assert_allclose(tb.floor, [theta_of(0.0, width).min()], rtol=1e-10)
+    np.testing.assert_allclose(tb.need, [theta_of(1.5, width).max()], rtol=1e-10)
+    # the strip's box contains the theta of every eps in the strip
+    eps = np.linspace(-1.5, 1.5, 7)[:, None] * np.ones_like(t)
+    theta = np.array([1 / phi.deps(e[None, :], t)[0] for e in eps])
+    assert np.all(theta <= tb.need[0] * (1 + 1e-12)) and np.all(theta >= tb.floor[0] * (1 - 1e-12))
+    np.testing.assert_allclose(lmi.theta_bounds(phi, t, n=0.0).need, lmi.theta_bounds(phi, t).need)
+
+
+@pytest.mark.parametrize("n", [-1.0, np.nan, [1.0, 2.0]])
+def test_theta_bounds_bad_strip(n):
+    phi = cb.eps_transform(cb.Corridor(-1.0, 1.0), sigmoid="logistic")
+    with pytest.raises(ValueError, match="n must be"):
+        lmi.theta_bounds(phi, [0.0, 1.0], n=n)

@@ -90,9 +90,10 @@ class SubCorridor:
 
 @dataclass(frozen=True, eq=False)
 class ThetaBounds:
-    """Range of ``theta(0, t) = 1/deps(0, t)`` on a time grid.
+    """Range of ``theta(eps, t) = 1/deps(eps, t)`` on a time grid.
 
-    Frozen; ``theta`` is taken at ``eps = 0``.
+    Frozen; ``theta`` is taken at ``eps = 0`` (or, for :attr:`need`, on the
+    edges ``eps_i = +-n_i`` of a strip, see :func:`theta_bounds`).
 
     Attributes
     ----------
@@ -100,7 +101,9 @@ class ThetaBounds:
         ``min_t theta_i(0, t)``: the lower corner ``theta_min`` of a box.
     need : (v,) ndarray
         ``max_t theta_i(0, t)``: a box must reach it to cover ``eps = 0``
-        at every time (for the logistic transform, ``4 / min_t width``).
+        at every time (for the logistic transform, ``4 / min_t width``);
+        with ``n``, ``max_t max(theta_i(n_i, t), theta_i(-n_i, t))``: to
+        cover the strip ``|eps_i| <= n_i`` at every time.
 
     Examples
     --------
@@ -126,10 +129,12 @@ def _theta(phi, eps, t):
         return np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), np.inf)
 
 
-def theta_bounds(phi, t):
-    """``min_t`` and ``max_t`` of ``1/deps(0, t)`` on a time grid.
+def theta_bounds(phi, t, *, n=None):
+    """``min_t`` and ``max_t`` of ``1/deps(0, t)`` on a time grid, or of a strip's edges.
 
-    Per channel.
+    Per channel.  ``theta_i = 1/deps_i`` grows with ``|eps_i|`` for the
+    paper's sigmoids (module docstring), so over the strip ``|eps_i| <= n_i``
+    its minimum is at ``eps = 0`` and its maximum on the edges ``+-n_i``.
 
     Parameters
     ----------
@@ -137,6 +142,11 @@ def theta_bounds(phi, t):
         E.g. ``cb.eps_transform(corridor, sigmoid="logistic")``.
     t : (M,) array_like
         Time grid.
+    n : float or (v,) array_like, optional
+        Half-widths of a strip ``|eps_i| <= n_i`` (default 0: ``eps = 0``).
+        With ``n = |eps(0)|`` the box ``[floor, need]`` contains the initial
+        state's theta, ``theta(eps(0), 0)``, which the box of ``eps = 0``
+        need not (``docs/design.md``: Example 6's certificate).
 
     Returns
     -------
@@ -150,12 +160,30 @@ def theta_bounds(phi, t):
     >>> bounds = cb.lmi.theta_bounds(phi, np.linspace(0.0, 10.0, 101))
     >>> bounds.floor, bounds.need                # widths 4 at t = 0, 1.000136 at t = 10
     (array([1.]), array([3.99945528]))
+
+    and on the strip ``|eps| <= 2``, ``theta(2, t) = theta(0, t) cosh(1)^2``:
+
+    >>> strip = cb.lmi.theta_bounds(phi, np.linspace(0.0, 10.0, 101), n=2.0)
+    >>> bool(np.isclose(strip.need[0], bounds.need[0] * np.cosh(1.0) ** 2))
+    True
     """
     t = as_time_grid("t", t)
-    th0 = _theta(phi, np.zeros((phi.v, t.size)), t)
-    if not np.all(np.isfinite(th0)):
-        raise ValueError("phi.deps(0, t) must be finite and > 0 on the grid")
-    return ThetaBounds(th0.min(axis=1), th0.max(axis=1))
+    zero = np.zeros((phi.v, t.size))
+    th0 = _theta(phi, zero, t)
+    if n is None:
+        top = th0
+    else:
+        arr = np.asarray(n, dtype=float)
+        arr = np.full(phi.v, float(arr)) if arr.ndim == 0 else arr
+        if arr.shape != (phi.v,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ValueError(f"n must be a finite number >= 0 or a ({phi.v},) vector of them, "
+                             f"got n={n!r}")
+        edge = zero + arr[:, None]
+        top = np.maximum(_theta(phi, edge, t), _theta(phi, -edge, t))
+    if not (np.all(np.isfinite(th0)) and np.all(np.isfinite(top))):
+        raise ValueError("phi.deps(eps, t) must be finite and > 0 on the grid (at eps = 0 and "
+                         "on the strip's edges)")
+    return ThetaBounds(th0.min(axis=1), top.max(axis=1))
 
 
 def _side(phi, theta_max, t, sign, iterations):

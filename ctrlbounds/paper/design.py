@@ -63,8 +63,9 @@ def example6_design_case():
     return build, dict(EX6_SPACE), dict(EX6_NOMINAL), build.phi
 
 
-def design_table(syn, *, horizon=20.0, n=1024, corners=True, f=None, paper_scale=None):
-    """Paper gains and ``syn``'s gains on Example 6's box: one row each.
+def design_table(syn, *, horizon=20.0, n=1024, corners=True, f=None, paper_scale=None,
+                 others=()):
+    """Paper gains, ``syn``'s gains (and `others`) on Example 6's box: one row each.
 
     Parameters
     ----------
@@ -75,6 +76,9 @@ def design_table(syn, *, horizon=20.0, n=1024, corners=True, f=None, paper_scale
     paper_scale : tuple, optional
         ``(scale, certified_space)`` of the paper's gains, if known
         (otherwise computed with :func:`ctrlbounds.lmi.largest_certified_box`).
+    others : sequence of ``(name, controller, (scale, certified_space))``
+        More rows, e.g. gains chosen by simulation among certified ones
+        (``docs/design.md``), with the box their certificate covers.
 
     Returns
     -------
@@ -86,7 +90,8 @@ def design_table(syn, *, horizon=20.0, n=1024, corners=True, f=None, paper_scale
     rows = []
     for name, ctrl, certified in (
             ("paper", cb.output_feedback(EX6_K1, EX6_K2), paper_scale),
-            ("synthesized", syn.controller, (syn.scale, syn.certified_space))):
+            ("synthesized", syn.controller, (syn.scale, syn.certified_space)),
+            *others):
         if certified is None:
             certified = cb.lmi.largest_certified_box(lambda p: build(p, ctrl), space, nominal,
                                                      T=horizon)[:2]
