@@ -5,8 +5,11 @@ baselines on three benchmark plants and writes ``comparison.csv`` and one
 figure per plant (:func:`ctrlbounds.comparison.benchmarks.run_benchmarks`).
 
 ``reproduce`` simulates every example of the paper, writes one PNG per
-figure, ``summary.csv``, ``gamma.csv`` and ``deployment.csv`` (smallest input
-limit, largest sampling period) into ``--out`` and prints the tables (:func:`ctrlbounds.paper.reproduce.reproduce`).
+figure, ``summary.csv``, ``gamma.csv``, ``deployment.csv`` (smallest input
+limit, largest sampling period) and ``design.csv`` (Example 6's gains against
+synthesized ones; ``--no-design`` skips it, ``--design-cases N`` sizes its
+sweeps) into ``--out`` and prints the tables
+(:func:`ctrlbounds.paper.reproduce.reproduce`).
 
 Exit status: 0 when every run stayed inside its corridor, 1 when one left
 it (the message names the run), 2 for bad arguments (argparse convention:
@@ -51,6 +54,7 @@ def _integer(minimum, why=""):
 
 _seed = _integer(0, " (numpy seeds are non-negative)")
 _jobs = _integer(1)
+_cases = _integer(1, " (a sweep needs a case)")
 
 
 def _out_and_horizon(command, folder):
@@ -71,7 +75,7 @@ def build_parser():
     rep = commands.add_parser(
         "reproduce", help="simulate the paper's examples and write its figures",
         description=("Simulate Examples 5-7 of the paper, write one PNG per figure, "
-                     "summary.csv, gamma.csv and deployment.csv into --out, and print the tables. "
+                     "summary.csv, gamma.csv, deployment.csv and design.csv into --out, and print the tables. "
                      "Exit status 1 if a run leaves its corridor."),
     )
     _out_and_horizon(rep, "reproduction")
@@ -83,6 +87,11 @@ def build_parser():
                      help="do not show progress bars")
     rep.add_argument("--no-deployment", dest="deployment", action="store_false",
                      help="skip the table of smallest input limits and largest sampling periods")
+    rep.add_argument("--no-design", dest="design", action="store_false",
+                     help="skip design.csv, Example 6's paper gains against synthesized ones "
+                          "(a synthesis and two noisy sweeps: one to a few minutes)")
+    rep.add_argument("--design-cases", type=_cases, default=64,
+                     help="Sobol' points of each design sweep, plus the 128 corners (default: 64)")
     cmp = commands.add_parser(
         "compare", help="compare Furtat's laws with funnel, PPC, BLF and CBF on three plants",
         description=("Run Furtat's laws and the baselines (ctrlbounds.baselines) on Example 5, "
@@ -131,7 +140,8 @@ def main(argv=None):
     from ctrlbounds.paper.reproduce import reproduce
 
     result = reproduce(args.out, seed=args.seed, horizon=args.horizon, jobs=args.jobs,
-                       progress=args.progress, deployment=args.deployment)
+                       progress=args.progress, deployment=args.deployment, design=args.design,
+                       design_cases=args.design_cases)
     if not result.ok:
         names = ", ".join(f"{row.run} (at t={row.t_end:.6g})" for row in result.failures)
         print(f"error: {len(result.failures)} run(s) left their corridor: {names}",

@@ -34,7 +34,8 @@ def _cli(*args, timeout=300):
 @pytest.fixture(scope="module")
 def reproduction(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduction")
-    proc = _cli("reproduce", "--out", str(out), "--horizon", str(HORIZON), "--no-progress")
+    proc = _cli("reproduce", "--out", str(out), "--horizon", str(HORIZON), "--no-progress",
+                "--no-design")
     return out, proc
 
 
@@ -134,6 +135,7 @@ def test_cli_unwritable_folder_exits_2(tmp_path):
         (["reproduce", "--horizon", "nan"], "argument --horizon: must be a finite number"),
         (["reproduce", "--horizon", "ten"], "argument --horizon: must be a number of seconds"),
         (["reproduce", "--seed", "-3"], "argument --seed: must be >= 0"),
+        (["reproduce", "--design-cases", "0"], "argument --design-cases: must be >= 1"),
         (["reproduce", "--seed", "1.5"], "argument --seed: must be an integer"),
         (["reproduce", "--jobs", "0"], "argument --jobs: must be >= 1"),
         (["reproduce", "--colour"], "unrecognized arguments: --colour"),
@@ -342,3 +344,20 @@ def test_table_and_csv(tmp_path):
     with write_csv(tmp_path / "s.csv", rows).open(newline="") as handle:
         read = list(csv.DictReader(handle))
     assert read[1]["min_margin"] == "-1e-09" and read[0]["inside"] == "True"
+
+
+def test_design_table_columns_and_csv(tmp_path):
+    """design.csv has the documented columns, in order; its rows pickle and print."""
+    import pickle
+
+    from ctrlbounds.paper.design_rows import DESIGN_COLUMNS, DesignRow
+    from ctrlbounds.paper.reproduce import format_table, write_csv
+
+    row = DesignRow("paper (5_12)", "[[0.0]]", "[[1.5]]", 0.21875, 0.2224, 192, 42, 0,
+                    0.78125, 2.7e-15, 66.45, 12.0)
+    path = write_csv(tmp_path / "design.csv", (row,))
+    with path.open(newline="") as handle:
+        got = list(csv.DictReader(handle))
+    assert tuple(got[0]) == DESIGN_COLUMNS and float(got[0]["certified_scale"]) == 0.21875
+    assert format_table((row,)).splitlines()[0].split() == list(DESIGN_COLUMNS)
+    assert pickle.loads(pickle.dumps(row)) == row

@@ -12,7 +12,11 @@
 4. writes ``deployment.csv``: the smallest symmetric input limit and the
    largest sampling period that keep the corridor for Examples 5 and 7
    (:mod:`ctrlbounds.paper.deployment`, resolution 2 %);
-5. returns a frozen :class:`Reproduction`; ``ok`` is False if a run left
+5. writes ``design.csv``: the paper's gains of Example 6 against gains
+   synthesized by LMIs (:mod:`ctrlbounds.paper.design_rows`: certified
+   scale, the scale above which no gains are certified, and one noisy sweep
+   each: cases that leave, margin, peak ``|u|``);
+6. returns a frozen :class:`Reproduction`; ``ok`` is False if a run left
    its corridor.
 
 ``certified`` says which sufficient condition of the paper was checked with
@@ -112,6 +116,9 @@ class Reproduction:
     deployment_rows : tuple of DeploymentRow
         Smallest ``U`` and largest ``h`` per example (empty if skipped).
     deployment_path : pathlib.Path or None
+    design_rows : tuple of DesignRow
+        The paper's gains and synthesized ones on Example 6's box (empty if skipped).
+    design_path : pathlib.Path or None
     """
 
     rows: tuple
@@ -122,6 +129,8 @@ class Reproduction:
     wall_s: float
     deployment_rows: tuple = ()
     deployment_path: pathlib.Path = None
+    design_rows: tuple = ()
+    design_path: pathlib.Path = None
 
     @property
     def failures(self):
@@ -320,7 +329,7 @@ def _progress_bar(desc, enabled):
 
 
 def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=print,
-              deployment=True):
+              deployment=True, design=True, design_cases=64):
     """Simulate every run of the paper, write the figures and the summaries.
 
     Parameters
@@ -340,6 +349,12 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
     deployment : bool
         Also find the smallest input limit and the largest sampling period
         of Examples 5 and 7 (``deployment.csv``).
+    design : bool
+        Also compare the paper's gains of Example 6 with synthesized ones
+        (``design.csv``; a synthesis and two noisy sweeps, one to a few
+        minutes).
+    design_cases : int
+        Sobol' points of each design sweep, plus the box's 128 corners.
 
     Returns
     -------
@@ -367,8 +382,15 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
 
         deploy_rows = deployment_rows(seed=seed, horizon=horizon, jobs=jobs or default_jobs())
         deploy_path = write_csv(out / "deployment.csv", deploy_rows)
+    design_table, design_path = (), None
+    if design:
+        from .design_rows import design_rows
+
+        design_table = design_rows(seed=seed, horizon=horizon, n=design_cases)
+        design_path = write_csv(out / "design.csv", design_table)
     result = Reproduction(rows, gamma_rows, figures, summary_path, gamma_path,
-                          time.perf_counter() - start, deploy_rows, deploy_path)
+                          time.perf_counter() - start, deploy_rows, deploy_path, design_table,
+                          design_path)
     if echo is not None:
         echo(format_table(rows))
         echo("\nExample 6, gamma study (Fig. 5): margins of y to the nearer bound")
@@ -377,7 +399,12 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
             echo("\nDeployment (simulated): smallest |u| <= U and largest sampling period h "
                  "that keep the corridor (nan: none down to h_min)")
             echo(format_table(deploy_rows))
-        tables = [path.name for path in (summary_path, gamma_path, deploy_path) if path is not None]
+        if design_table:
+            echo("\nDesign, Example 6's box under (2_10): the paper's gains and synthesized ones "
+                 "(certified: an LMI holds; left, margin, |u|: simulated)")
+            echo(format_table(design_table))
+        tables = [path.name for path in (summary_path, gamma_path, deploy_path, design_path)
+                  if path is not None]
         echo(f"\n{len(figures)} figures, {', '.join(tables)} in {out}; "
              f"wall time {result.wall_s:.1f} s")
     return result
