@@ -52,7 +52,7 @@ def scale_cap(blocks, box, nominal, alpha):
 
 
 def scale_limit(build, space, nominal, *, alpha=DEFAULT_ALPHA3):
-    """The box scale above which no gains of Theorem 3's law can be certified.
+    """The box scale above which no gains of (5_2) can be certified.
 
     Parameters
     ----------

@@ -666,7 +666,7 @@ def _as_space(intervals, choices):
 
 
 def scaled_box(space, nominal, s):
-    """The box ``nominal + s (box - nominal)``, as a space (what the box searches certify).
+    """The box ``nominal + s (box - nominal)``, as a space.
 
     Parameters
     ----------
