@@ -130,7 +130,7 @@ def _theta(phi, eps, t):
 
 
 def theta_bounds(phi, t, *, n=None):
-    """Bounds of ``theta = 1/deps`` over a time grid (at eps = 0, or a strip).
+    """Bounds of ``theta = 1/deps`` over times (eps = 0, or a strip).
 
     Per channel.  ``theta_i = 1/deps_i`` grows with ``|eps_i|`` for the
     paper's sigmoids (module docstring), so over the strip ``|eps_i| <= n_i``
