@@ -24,18 +24,21 @@ import numpy as np
 
 from ..families.space import Interval
 from ..simulation.verdict import Outcome
+from .chunk import rows_of
 
-__all__ = ["CHECKPOINT_FORMAT", "Checkpoint", "fingerprint", "disturbance_digest"]
+__all__ = ["CHECKPOINT_FORMAT", "Checkpoint", "fingerprint", "points_digest",
+           "disturbance_digest"]
 
 #: Version of the checkpoint's files (2: the fingerprint holds the disturbance).
 CHECKPOINT_FORMAT = 2
 
 
-def fingerprint(space, n, sampler, seed, corners, T, options, rows, f=None):
+def fingerprint(space, n, sampler, seed, corners, T, options, points, f=None):
     """What makes two sweeps the same one, as JSON values.
 
     ``build`` cannot be compared; the disturbance `f` is compared by its
-    values on the output times (:func:`disturbance_digest`).
+    values on the output times (:func:`disturbance_digest`); the sampled
+    `points` (``name -> array``) by :func:`points_digest`.
     """
     if sampler != "grid" and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)):
         raise ValueError(f"checkpoint needs the same points in every run: seed must be an "
@@ -49,10 +52,30 @@ def fingerprint(space, n, sampler, seed, corners, T, options, rows, f=None):
         "T_sha256": hashlib.sha256(np.ascontiguousarray(T, dtype=float).tobytes()).hexdigest(),
         **{key: getattr(options.solver, key) for key in ("method", "rtol", "atol", "exit_margin")},
         **({"hypotheses": options.hypotheses} if options.hypotheses else {}),
-        "cases": len(rows),
-        "points_sha256": hashlib.sha256(repr(rows).encode()).hexdigest(),
+        "cases": len(next(iter(points.values()))),
+        "points_sha256": points_digest(points, tuple(space)),
         "f_sha256": disturbance_digest(f, T),
     }
+
+
+def points_digest(points, names):
+    """SHA-256 of ``repr`` of the list of the cases' parameter dicts, made block by block.
+
+    The digest of format 2, which hashed that list whole: the same points
+    give the same digest, without the list (about 0.5 KB per case).
+    """
+    count = len(points[names[0]])
+    digest = hashlib.sha256(b"[")
+    for start in range(0, count, _DIGEST_BLOCK):
+        rows = rows_of(points, names, range(start, min(start + _DIGEST_BLOCK, count)))
+        text = ", ".join(map(repr, rows))
+        digest.update(((", " if start else "") + text).encode())
+    digest.update(b"]")
+    return digest.hexdigest()
+
+
+#: Cases per block of :func:`points_digest`.
+_DIGEST_BLOCK = 4096
 
 
 def disturbance_digest(f, T):
@@ -117,8 +140,8 @@ class Checkpoint:
             raise ValueError(f"checkpoint={str(self.path)!r}: {self.MANIFEST} is unreadable "
                              f"({exc}); delete the directory to start again") from None
 
-    def load(self, out):
-        """Fill `out` with the outcomes of the chunks already in the directory."""
+    def load(self, table):
+        """Record in `table` (an :class:`~.table.OutcomeTable`) the chunks in the directory."""
         for file in sorted(self.path.glob("chunk-*.json")):
             try:
                 chunk = json.loads(file.read_text())
@@ -128,9 +151,8 @@ class Checkpoint:
                 warnings.warn(f"checkpoint file {str(file)!r} is unreadable ({exc}); its "
                               "cases run again", UserWarning, stacklevel=4)
                 continue
-            for i, triple in pairs:
-                if 0 <= i < len(out):
-                    out[i] = triple
+            pairs = [(i, entry) for i, entry in pairs if 0 <= i < table.count]
+            table.record([i for i, _ in pairs], [entry for _, entry in pairs])
 
     def save(self, indices, outcomes):
         """Write one finished chunk."""
@@ -176,6 +198,9 @@ def _encode(entry):
     return out
 
 
+#: How a stored case was simulated (``SweepResult.path``).
+_PATHS = ("batch", "simulate", "none")
+
 #: The JSON types of a stored outcome's fields (the others are numbers, NaN included).
 _OUTCOME_TYPES = {"inside": (bool,), "exit_channel": (int,)}
 
@@ -194,6 +219,8 @@ def _decode(case):
     outcome = case["outcome"]
     if not (outcome is None or isinstance(outcome, dict)):
         raise TypeError(f"outcome must be an object or null, got {outcome!r}")
+    if case["path"] not in _PATHS:
+        raise TypeError(f"path must be one of {_PATHS}, got {case['path']!r}")
     entry = (None if outcome is None else Outcome(**_checked_fields(outcome)), case["error"],
              case["path"])
     return entry + (case["checks"],) if "checks" in case else entry

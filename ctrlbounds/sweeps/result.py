@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import types
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping, Optional
 
 import numpy as np
@@ -38,6 +38,9 @@ class SweepCase:
         Channel that left (-1 unless the case exited).
     error : str or None
         ``"ExceptionType: message"`` when ``build`` or the simulation failed.
+    trajectory : CorridorResponse or None
+        The case simulated again by :func:`~ctrlbounds.simulate`, when the
+        sweep kept it (``cb.sweep(..., keep=...)``); None otherwise.
 
     Examples
     --------
@@ -64,6 +67,7 @@ class SweepCase:
     t_exit: float
     exit_channel: int
     error: Optional[str]
+    trajectory: Optional[object] = None
 
 
 def _readonly(array):
@@ -112,6 +116,11 @@ class SweepResult:
     hypotheses : HypothesisChecks or None
         The per-case hypothesis checks of ``cb.sweep(..., hypotheses=True)``
         (:mod:`ctrlbounds.sweeps.hypotheses`); None otherwise.
+    trajectories : mapping
+        ``position -> CorridorResponse`` of the cases whose trajectories the
+        sweep kept (``cb.sweep(..., keep=...)``, :mod:`.trajectories`),
+        each simulated again by :func:`~ctrlbounds.simulate`; empty by
+        default (a sweep keeps only the scalars of each case).
 
     Notes
     -----
@@ -156,6 +165,7 @@ class SweepResult:
     n_requested: Optional[int] = None
     hypotheses: Optional[object] = None
     max_abs_x: Optional[np.ndarray] = None
+    trajectories: Mapping = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "params", types.MappingProxyType(
@@ -174,16 +184,24 @@ class SweepResult:
                              f"range({requested}), got {self.index!r}")
         object.__setattr__(self, "index", _readonly(index))
         object.__setattr__(self, "n_requested", requested)
+        kept = {int(i): response for i, response in dict(self.trajectories).items()}
+        strangers = np.setdiff1d(np.array(sorted(kept), dtype=int), index)
+        if strangers.size:
+            raise ValueError(f"trajectories must be of cases of this result, got positions "
+                             f"{strangers.tolist()}")
+        object.__setattr__(self, "trajectories", types.MappingProxyType(kept))
 
     def __getstate__(self):
-        # a mappingproxy cannot be pickled: the params travel as a dict
-        return {**self.__dict__, "params": dict(self.params)}
+        # a mappingproxy cannot be pickled: the params and trajectories travel as dicts
+        return {**self.__dict__, "params": dict(self.params),
+                "trajectories": dict(self.trajectories)}
 
     def __setstate__(self, state):
         state = {key: _readonly(value) if isinstance(value, np.ndarray) else value
                  for key, value in state.items()}
         state["params"] = types.MappingProxyType(
             {name: _readonly(values) for name, values in state["params"].items()})
+        state["trajectories"] = types.MappingProxyType(state.get("trajectories", {}))
         self.__dict__.update(state)  # frozen: not through __setattr__
 
     def __len__(self):
@@ -243,6 +261,7 @@ class SweepResult:
             min_margin=float(self.min_margin[i]), max_abs_u=float(self.max_abs_u[i]),
             max_abs_eps=float(self.max_abs_eps[i]), t_exit=float(self.t_exit[i]),
             exit_channel=int(self.exit_channel[i]), error=self.error[i],
+            trajectory=self.trajectories.get(int(self.index[i])),
         )
 
     def worst(self):
