@@ -12,6 +12,7 @@ import numbers
 import numpy as np
 
 __all__ = [
+    "built_case",
     "as_matrix",
     "as_vector",
     "as_finite_scalar",
@@ -125,3 +126,20 @@ def as_time_grid(name, value):
             f"is followed by {name}[{k + 1}]={float(arr[k + 1])!r}"
         )
     return arr
+
+
+def built_case(built, name="build(params)"):
+    """``(clsys, spec, x0)`` of a builder's answer ``(closed_loop, x0)``, or a TypeError.
+
+    The closed loop must come from ``cb.closed_loop`` (it carries ``spec``);
+    `name` is how the message names the call that returned `built`.
+    """
+    try:
+        clsys, x0 = built
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must return (closed_loop, x0), got {built!r}") from None
+    spec = getattr(clsys, "spec", None)
+    if spec is None:
+        raise TypeError(f"{name} must return a closed loop from cb.closed_loop, "
+                        f"got {type(clsys).__name__}")
+    return clsys, spec, x0

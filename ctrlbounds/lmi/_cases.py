@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import built_case
+
 __all__ = ["THEOREMS", "theorem_of", "case_blocks", "law_transfer"]
 
 #: The theorems a law of ctrlbounds can come from.
@@ -42,14 +44,7 @@ def theorem_of(law):
 
 def case_blocks(built, name="build(params)"):
     """``(model, law, transform, x0)`` of one ``build`` answer ``(closed_loop, x0)``."""
-    try:
-        clsys, x0 = built
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must return (closed_loop, x0), got {built!r}") from None
-    spec = getattr(clsys, "spec", None)
-    if spec is None:
-        raise TypeError(f"{name} must return a closed loop from cb.closed_loop, "
-                        f"got {type(clsys).__name__}")
+    clsys, spec, x0 = built_case(built, name)
     if spec.model is None or spec.law is None:
         raise TypeError(
             f"{name}: a certificate needs the plant and the controller as matrices "

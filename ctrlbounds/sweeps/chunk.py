@@ -15,17 +15,18 @@ import time
 
 import numpy as np
 
+from .._validation import built_case
 from ..simulation.signals import as_signal
 from ..simulation.simulate import initial_output, initial_states, simulate
 from ..simulation.verdict import check_initial
 from .batch_loop import SOLVERS, batchable, group_key, outcome_of, run_group
 from .hypotheses import check_cases
 
-__all__ = ["MissingParameterError", "run_chunk", "build_case", "simulate_one",
+__all__ = ["run_chunk", "build_case", "simulate_one",
            "simulate_response", "rows_of", "describe"]
 
 
-class MissingParameterError(KeyError):
+class _MissingParameterError(KeyError):
     """``build`` asked for a parameter that the space does not define."""
 
     def __init__(self, name, names):
@@ -44,7 +45,7 @@ class _Params(dict):
     """The parameters of one case; a missing name is reported, not a bare KeyError."""
 
     def __missing__(self, key):
-        raise MissingParameterError(key, self.keys())
+        raise _MissingParameterError(key, self.keys())
 
 
 def run_chunk(build, rows, T, f, options, callback=None):
@@ -54,7 +55,7 @@ def run_chunk(build, rows, T, f, options, callback=None):
     ``options.hypotheses`` (True or ``"lmi"``) ``(outcome, error, path, checks)`` with the
     case's hypothesis checks (:mod:`.hypotheses`).  A case whose build or
     simulation raises keeps its error text; the others are unaffected.
-    A :class:`MissingParameterError` aborts (it concerns every case).
+    A :class:`_MissingParameterError` aborts (it concerns every case).
     """
     out = [None] * len(rows)
     blocks = [None] * len(rows)
@@ -63,7 +64,7 @@ def run_chunk(build, rows, T, f, options, callback=None):
         try:
             clsys, x0, y0 = build_case(build, params, options.xi0)
             check_initial(clsys.spec.transform, y0, T[0])
-        except MissingParameterError:
+        except _MissingParameterError:
             raise
         except Exception as exc:  # noqa: BLE001 - reported per case
             out[i] = (None, describe(exc), "none")
@@ -100,15 +101,7 @@ def run_chunk(build, rows, T, f, options, callback=None):
 
 def build_case(build, params, xi0=None):
     """``(clsys, x0, y0)`` of one case, with the checks ``cb.simulate`` makes."""
-    built = build(_Params(params))
-    try:
-        clsys, x0 = built
-    except (TypeError, ValueError):
-        raise TypeError(f"build(params) must return (closed_loop, x0), got {built!r}") from None
-    spec = getattr(clsys, "spec", None)
-    if spec is None:
-        raise TypeError("build(params) must return a closed loop from cb.closed_loop, "
-                        f"got {type(clsys).__name__}")
+    clsys, _, x0 = built_case(build(_Params(params)))
     X0 = initial_states(clsys, x0, xi0)
     return clsys, X0, initial_output(clsys, X0)
 

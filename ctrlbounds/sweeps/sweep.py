@@ -83,7 +83,7 @@ from ..simulation.simulate import DEFAULTS
 from .batch_loop import SOLVERS
 from .budget import DEFAULT_MEMORY, as_memory, chunk_for
 from .checkpoint import Checkpoint, fingerprint
-from .chunk import MissingParameterError, build_case, rows_of
+from .chunk import _MissingParameterError, build_case, rows_of
 from .executors import InterruptFlag, Payload, run_here, run_on
 from .result import SweepInterrupted
 from .table import OutcomeTable
@@ -343,7 +343,7 @@ def sweep(build, space, T, f=None, *, n=1000, sampler="sobol", seed=0, executor=
         size = _chunk_size(chunk_size, memory, payload, todo)
         chunks = [todo[k:k + size] for k in range(0, todo.size, size)]
         interrupted = _run(payload, chunks, executor, table, store, progress)
-    except MissingParameterError as exc:
+    except _MissingParameterError as exc:
         raise ValueError(str(exc)) from None
     result = table.result(names, points, T[-1], time.perf_counter() - started)
     if interrupted:
@@ -388,7 +388,7 @@ def _chunk_size(chunk_size, memory, payload, todo):
     for params in rows_of(payload.points, payload.names, todo[:_PROBES]):
         try:
             _, x0, _ = build_case(payload.build, params, payload.options.xi0)
-        except MissingParameterError:
+        except _MissingParameterError:
             raise
         except Exception:  # noqa: BLE001 - this case is an error case of the sweep
             continue
