@@ -118,7 +118,7 @@ class SweepResult:
         (:mod:`ctrlbounds.sweeps.hypotheses`); None otherwise.
     trajectories : mapping
         ``position -> CorridorResponse`` of the cases whose trajectories the
-        sweep kept (``cb.sweep(..., keep=...)``, :mod:`.trajectories`),
+        sweep kept (``cb.sweep(..., keep=...)``, ``sweeps/trajectories.py``),
         each simulated again by :func:`~ctrlbounds.simulate`; empty by
         default (a sweep keeps only the scalars of each case).
 
