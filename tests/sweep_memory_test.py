@@ -36,14 +36,13 @@ SPACE1 = {"a": (-1.0, 1.0), "K": (-2.0, 2.0)}
 CASES = {"example6": (build6, SPACE6, 2.0, 40), "exits": (build1, SPACE1, 2.0, 40)}
 
 
-def assert_equal_cases(result, reference, rtol=1e-8, atol=1e-10):
-    """Same verdicts, paths and errors; margins and extrema within `rtol` relative or `atol`.
+def assert_equal_cases(result, reference):
+    """Same verdicts, paths, errors, margins and extrema, bit for bit.
 
-    A case's numbers depend a little on the cases integrated with it: the
-    batch solver's Newton iterations run until every case of a step has
-    converged, so a case may take one more.  Measured: up to 7.5e-12
-    absolute (1.7e-8 relative, on a margin of 4.4e-4) between chunks of 7
-    and 40 cases of Example 6, far below the solver's tolerance.
+    A case's numbers do not depend on the cases integrated with it: the
+    Newton iterations are per row (a converged row leaves the working set)
+    and the right-hand side sums term by term (``engine.batch._matvec``),
+    so the rounding of a row is the same in any batch.
     """
     np.testing.assert_array_equal(result.index, reference.index)
     np.testing.assert_array_equal(result.status, reference.status)
@@ -53,8 +52,8 @@ def assert_equal_cases(result, reference, rtol=1e-8, atol=1e-10):
     for name in reference.names:
         np.testing.assert_array_equal(result.params[name], reference.params[name])
     for name in FIELDS:
-        np.testing.assert_allclose(getattr(result, name), getattr(reference, name), rtol=rtol,
-                                   atol=atol, err_msg=name)
+        np.testing.assert_array_equal(getattr(result, name), getattr(reference, name),
+                                      err_msg=name)
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))

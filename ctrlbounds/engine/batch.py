@@ -111,8 +111,16 @@ class BatchNonlinearity:
 
 
 def _matvec(M, columns):
-    """``sum_k M[:, k] * columns[k]`` for ``M`` (i, j, rows) and ``columns`` (j, rows)."""
-    return np.einsum("ijr,jr->ir", M, columns)
+    """``sum_k M[:, k] * columns[k]`` for ``M`` (i, j, rows) and ``columns`` (j, rows).
+
+    The products summed over ``k`` in order, by a reduction over an axis that
+    is not the rows' one: each row's value is then the same whichever rows
+    are evaluated with it (an ``einsum`` over the rows' axis rounded
+    differently with the number of rows, so a case's result depended by an
+    ulp on the cases beside it in the Newton working set, and by up to 5e-9
+    on the chunk it ran in; ``docs/sweeps.md``).
+    """
+    return np.multiply(M, columns[None]).sum(axis=1)
 
 
 @dataclass(frozen=True)
