@@ -89,9 +89,9 @@ def build_parser():
                      help="skip the table of smallest input limits and largest sampling periods")
     rep.add_argument("--no-design", dest="design", action="store_false",
                      help="skip design.csv, Example 6's paper gains against synthesized ones "
-                          "(a synthesis and two noisy sweeps: one to a few minutes)")
+                          "(a synthesis, a certificate search and two noisy sweeps: about 2 min)")
     rep.add_argument("--design-cases", type=_cases, default=64,
-                     help="Sobol' points of each design sweep, plus the 128 corners (default: 64)")
+                     help="Sobol' points of each design sweep (default: 64)")
     cmp = commands.add_parser(
         "compare", help="compare Furtat's laws with funnel, PPC, BLF and CBF on three plants",
         description=("Run Furtat's laws and the baselines (ctrlbounds.baselines) on Example 5, "

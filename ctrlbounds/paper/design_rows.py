@@ -15,8 +15,9 @@ paper's gains) and compares them with the paper's (5_12) on one sweep each:
   that leave although inside the certified box (0 unless a certificate is
   wrong).
 
-``docs/design.md`` has the same table at 1024 Sobol' points (``python
-benchmarks/bench_synthesis.py --sweep``); the command runs fewer by default.
+``docs/design.md`` has the same table at 1024 Sobol' points and the 128
+corners (``python benchmarks/bench_synthesis.py --sweep``); the command runs
+64 Sobol' points by default, without the corners.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def _matrix(M):
     return str(np.round(np.asarray(M, dtype=float), 4).tolist())
 
 
-def design_rows(*, seed=0, horizon=20.0, n=64, corners=True):
+def design_rows(*, seed=0, horizon=20.0, n=64, corners=False):
     """The paper's gains and synthesized ones on Example 6's box: two :class:`DesignRow`.
 
     Parameters
@@ -85,9 +86,12 @@ def design_rows(*, seed=0, horizon=20.0, n=64, corners=True):
     horizon : float
         Simulated time of each case and horizon of the corridor's theta box [s].
     n : int
-        Sobol' points of each sweep (plus the 128 corners if `corners`).
+        Sobol' points of each sweep.
     corners : bool
-        Add the box's corners to each sweep.
+        Add the box's 128 corners to each sweep (default False: 41 of them
+        leave the corridor with the paper's gains, and each leaving case is
+        re-run by :func:`~ctrlbounds.simulate`, which makes the sweep minutes
+        long; ``docs/design.md`` has the table with them).
 
     Returns
     -------

@@ -351,10 +351,10 @@ def reproduce(out, *, seed=0, horizon=HORIZON, jobs=None, progress=True, echo=pr
         of Examples 5 and 7 (``deployment.csv``).
     design : bool
         Also compare the paper's gains of Example 6 with synthesized ones
-        (``design.csv``; a synthesis and two noisy sweeps, one to a few
-        minutes).
+        (``design.csv``; a synthesis, a certificate search and two noisy
+        sweeps, about 2 minutes).
     design_cases : int
-        Sobol' points of each design sweep, plus the box's 128 corners.
+        Sobol' points of each design sweep (without the box's corners).
 
     Returns
     -------
