@@ -55,7 +55,8 @@ class DesignRow:
         Over the sweep: the fraction that stayed inside, the smallest margin
         of ``y`` to the corridor, the peak ``|u|``.
     wall_s : float
-        Synthesis (or certification) and sweep time [s].
+        The table's wall time (the synthesis, the paper's certificate search
+        and both sweeps) shared evenly by its rows [s].
     """
 
     gains: str
