@@ -15,9 +15,9 @@ high-frequency gain (their class S; for a linear plant: minimum phase,
 
 from __future__ import annotations
 
-import numpy as np
+import numpy as np  # noqa: F401 - the doctests use it
 
-from .base import STRUCTURES, Baseline, as_gain, check_corridor, static_baseline, tube
+from .base import STRUCTURES, as_gain, check_corridor, static_baseline, tube
 
 __all__ = ["funnel", "funnel_gain"]
 

@@ -459,7 +459,7 @@ class EpsLoop(_Layout):
         loop, not per segment), so that the loop costs one product before
         the plant's update function.
         """
-        law, n, p, v, size, q = self._law, self.n, self.p, self.v, self.size, self.q
+        law, n, v, size, q = self._law, self.n, self.v, self.size, self.q
         plant = self.plant
         ni = plant.u_positions.size + plant.f_positions.size
         S = np.zeros((n + ni + q, size + v + plant.l))

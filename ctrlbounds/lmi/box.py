@@ -57,7 +57,6 @@ import scipy.linalg
 
 from ._cases import THEOREMS, case_blocks, law_transfer, theorem_of
 from ._inputs import analysis_matrices, convention_sign
-from .sdp.certificate import Certificate
 from .region import box_vertices
 from .sdp.solve import DEFAULT_FALLBACK, DEFAULT_MARGIN, DEFAULT_SOLVER, solve_sdp
 from .subcorridor import theta_bounds

@@ -24,7 +24,7 @@ import numpy as np
 
 import ctrlbounds as cb
 
-from .examples import (EX6_B, EX6_D, EX6_K1, EX6_K2, EX6_L, EX6_X0, EX7_A, EX7_B, EX7_D,
+from .examples import (EX6_B, EX6_D, EX6_K1, EX6_K2, EX6_L, EX6_X0, EX7_A, EX7_B,
                        EX7_K, EX7_L, EX7_MU, EX7_A_FILTER, EX7_X0, GAMMAS, HORIZON,
                        example5_disturbance, example7_corridor)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_positive, as_time_grid, as_vector
-from .options import DEFAULTS, SimulationOptions
+from .options import DEFAULTS
 from .response import CorridorExit, CorridorResponse
 from .run import DisturbanceJumpWarning, JumpWatch, run_loop
 from .signals import Signal, as_signal

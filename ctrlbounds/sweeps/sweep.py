@@ -78,6 +78,7 @@ from concurrent.futures import Executor
 import numpy as np
 
 from .._validation import as_positive, as_time_grid, as_vector
+from ..simulation.options import SimulationOptions
 from ..simulation.signals import Signal
 from ..simulation.simulate import DEFAULTS
 from .batch_loop import SOLVERS
