@@ -8,17 +8,42 @@ states ``x[i]`` and outputs ``y[k]`` (and, for :func:`linear_plant`, the
 measured state as outputs ``x[i]``: Theorem 2 feeds it back).  The validated
 matrices are attached as ``plant.model`` (a
 :class:`~ctrlbounds.models.plant.PlantModel`); the fused simulator and the
-certificates read them there.
+certificates read them there.  What the output function computes is attached
+as ``plant.output_structure`` (an :class:`OutputStructure`), so that
+:func:`~ctrlbounds.closed_loop` need not find it by probing the function.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
 
 import control as ct
 import numpy as np
 
 from ..models.plant import PlantModel
 
-__all__ = ["linear_plant", "sector_plant", "plant_model"]
+__all__ = ["linear_plant", "sector_plant", "plant_model", "OutputStructure"]
+
+
+@dataclass(frozen=True, eq=False)
+class OutputStructure:
+    """What a block's output function computes, declared by the block that wrote it.
+
+    Attributes
+    ----------
+    function : callable
+        The output function this describes (python-control's ``outfcn``);
+        the declaration holds only while the system still has it.
+    matrix : ndarray, shape (outputs, states)
+        Output ``j`` is ``matrix[j] @ x``.
+    feedthrough : ndarray of int, shape (outputs,)
+        ``-1``: no output depends directly on an input.
+    """
+
+    function: Callable
+    matrix: np.ndarray
+    feedthrough: np.ndarray
 
 
 def _labels(prefix, size):
@@ -35,10 +60,12 @@ def _build(model, name, with_state_outputs):
         def outfcn(t, x, u, params):
             return np.concatenate([model.L @ x, x])
         outputs = _labels("y", v) + _labels("x", n)
+        matrix = np.vstack([model.L, np.eye(n)])
     else:
         def outfcn(t, x, u, params):
             return model.L @ x
         outputs = _labels("y", v)
+        matrix = np.array(model.L, dtype=float)
 
     sys = ct.nlsys(
         updfcn, outfcn, name=name,
@@ -46,6 +73,7 @@ def _build(model, name, with_state_outputs):
         outputs=outputs, states=_labels("x", n),
     )
     sys.model = model
+    sys.output_structure = OutputStructure(outfcn, matrix, np.full(matrix.shape[0], -1))
     return sys
 
 

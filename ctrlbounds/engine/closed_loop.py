@@ -2,7 +2,8 @@
 
 :func:`closed_loop` wires the three blocks by signal name (``y[k]``,
 ``eps[k]``, ``u[i]``, and any other output of the plant that the
-controller reads, such as ``x[i]``) with ``ct.interconnect``, and records
+controller reads, such as ``x[i]``) with ``ct.interconnect`` (its wiring
+parsed once per structure, :mod:`.wiring`), and records
 what it composed in ``clsys.spec`` (:class:`ClosedLoopSpec`): the blocks as
 the engine calls them (:mod:`.systems`), read and checked once here, so that
 :func:`ctrlbounds.simulate` and :func:`ctrlbounds.sweep` integrate the loop
@@ -25,6 +26,7 @@ from .actuators import InputLimits, input_limits
 from .loop import EpsLoop
 from .sampled import SampledController, sampled
 from .systems import ControllerDynamics, PlantDynamics, controller_dynamics, plant_dynamics
+from .wiring import interconnect
 
 __all__ = ["ClosedLoop", "ClosedLoopSpec", "closed_loop"]
 
@@ -284,7 +286,7 @@ def closed_loop(plant, phi, ctrl, *, name=None, inputs=None, disturbances=None, 
         raise ValueError(f"plant, controller and transform need distinct names, got {names}")
     v, m, l_in = plant_dyn.v, plant_dyn.m, plant_dyn.l
     read = set(ctrl_sys.input_labels)
-    clsys = ct.interconnect(
+    clsys = interconnect(
         [plant_sys, transform_system(phi, name="transform"), wired],
         inplist=_labels("f", l_in), inputs=_labels("f", l_in),
         outlist=_labels("y", v) + _labels("u", m) + _labels("eps", v),

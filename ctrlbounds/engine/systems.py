@@ -384,6 +384,23 @@ def probe_outputs(out, n, ninputs, rng, size):
     return C, feedthrough
 
 
+def _output_structure(system, outf):
+    """``(C, feedthrough)`` of :func:`probe_outputs`, or as the block declares it.
+
+    A ctrlbounds plant declares what its output function computes
+    (:class:`~ctrlbounds.blocks.plants.OutputStructure`); the declaration
+    is used while the system still has that function (a ``copy()`` or a
+    relabelled system keeps it, since the outputs keep their positions).
+    Any other system is probed.
+    """
+    declared = getattr(system, "output_structure", None)
+    if declared is not None and getattr(system, "outfcn", None) is declared.function \
+            and declared.matrix.shape == (system.noutputs, system.nstates):
+        return declared.matrix.copy(), declared.feedthrough.copy()
+    return probe_outputs(outf, system.nstates, system.ninputs,
+                         np.random.default_rng(_PROBE_SEED), system.noutputs)
+
+
 def _declared_output(output, v, n, name):
     if output is None or (isinstance(output, str) and output == "nonlinear"):
         return output
@@ -446,8 +463,7 @@ def plant_dynamics(plant, *, params=None, output=None):
     raw_rhs, raw_out, args, bind = _caller(system, params, "plant")
     upd = _guarded(raw_rhs, args, "plant", name, "update function", n)
     outf = _guarded(raw_out, args, "plant", name, "output function", system.noutputs)
-    output_matrix, feedthrough = probe_outputs(outf, n, system.ninputs,
-                                               np.random.default_rng(_PROBE_SEED), system.noutputs)
+    output_matrix, feedthrough = _output_structure(system, outf)
     fed = feedthrough[y_pos]
     if np.any(fed >= 0):
         raise ValueError(
