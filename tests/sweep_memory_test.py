@@ -324,3 +324,37 @@ def _escape(text):
     import re
 
     return re.escape(text)
+
+
+# -- the garbage collector paused while a chunk runs ---------------------------------------
+def test_a_chunk_pauses_the_collector_and_restores_it():
+    import gc
+    import threading
+
+    from ctrlbounds.sweeps.chunk import collector_paused
+
+    assert gc.isenabled()
+    inside = threading.Event()
+    leave = threading.Event()
+
+    def other_chunk():
+        with collector_paused():
+            inside.set()
+            leave.wait(5)
+
+    thread = threading.Thread(target=other_chunk)
+    with collector_paused():
+        assert not gc.isenabled()
+        thread.start()
+        inside.wait(5)
+    assert not gc.isenabled()          # the other chunk still runs: still paused
+    leave.set()
+    thread.join(5)
+    assert gc.isenabled()              # the last one out restores it
+    gc.disable()
+    try:
+        with collector_paused():
+            pass
+        assert not gc.isenabled()      # a user who turned it off keeps it off
+    finally:
+        gc.enable()

@@ -7,10 +7,21 @@ cases of one structure go through the batch solver together
 one.  Each case gives ``(outcome, error, path)`` (and its hypothesis checks
 with ``hypotheses=True``); a case that fails keeps its error text and does not
 stop the others.
+
+Python's cyclic garbage collector is paused while a chunk runs
+(:func:`collector_paused`): a chunk keeps all its closed loops alive (about
+1 000 python-control systems and their closures), and the collections that
+the build and the solver's small objects trigger traverse them again and
+again, 15 % of an Example 6 sweep at T = 5 s (1.92 against 1.62 ms per case,
+``docs/sweeps.md``).  The objects are collected at the first collection after
+the chunk.
 """
 
 from __future__ import annotations
 
+import contextlib
+import gc
+import threading
 import time
 
 import numpy as np
@@ -22,7 +33,7 @@ from ..simulation.verdict import check_initial
 from .batch_loop import SOLVERS, batchable, group_key, outcome_of, run_group
 from .hypotheses import check_cases
 
-__all__ = ["run_chunk", "build_case", "simulate_one",
+__all__ = ["run_chunk", "collector_paused", "build_case", "simulate_one",
            "simulate_response", "rows_of", "describe"]
 
 
@@ -48,6 +59,32 @@ class _Params(dict):
         raise _MissingParameterError(key, self.keys())
 
 
+_paused = {"depth": 0, "was_enabled": False}
+_paused_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def collector_paused():
+    """Python's cyclic garbage collector off inside, as it was after the last one leaves.
+
+    Chunks that run at once in threads of one process share the pause: the
+    first one in turns the collector off, the last one out restores it (on
+    only where it was on).
+    """
+    with _paused_lock:
+        if _paused["depth"] == 0:
+            _paused["was_enabled"] = gc.isenabled()
+            gc.disable()
+        _paused["depth"] += 1
+    try:
+        yield
+    finally:
+        with _paused_lock:
+            _paused["depth"] -= 1
+            if _paused["depth"] == 0 and _paused["was_enabled"]:
+                gc.enable()
+
+
 def run_chunk(build, rows, T, f, options, callback=None):
     """Build and simulate the cases `rows` (list of parameter dicts).
 
@@ -56,7 +93,13 @@ def run_chunk(build, rows, T, f, options, callback=None):
     case's hypothesis checks (:mod:`.hypotheses`).  A case whose build or
     simulation raises keeps its error text; the others are unaffected.
     A :class:`_MissingParameterError` aborts (it concerns every case).
+    The garbage collector is paused meanwhile (:func:`collector_paused`).
     """
+    with collector_paused():
+        return _run_chunk(build, rows, T, f, options, callback)
+
+
+def _run_chunk(build, rows, T, f, options, callback):
     out = [None] * len(rows)
     blocks = [None] * len(rows)
     groups = {}
