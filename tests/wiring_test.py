@@ -31,12 +31,24 @@ def _fresh(plant):
     return cb.closed_loop(plant, PHI, CTRL)
 
 
+def _user_plant(a, *, name="pump"):
+    """A plant written with ct.nlsys (not ctrlbounds'): a damped pendulum-like level loop."""
+    return ct.nlsys(lambda t, x, u, p: [x[1], a * np.sin(x[0] - 10.0) - 2.0 * x[1] + u[0] + u[1]],
+                    lambda t, x, u, p: [x[0] + 0.5 * x[1]], states=2,
+                    inputs=["u[0]", "f[0]"], outputs=["y[0]"], name=name)
+
+
+@pytest.mark.parametrize("make", [_plant, _user_plant], ids=["sector_plant", "ct.nlsys"])
 @pytest.mark.parametrize("a", [-1.0, 0.7])
-def test_a_known_structure_gives_the_system_interconnect_gives(a):
-    cb.closed_loop(_plant(-3.0), PHI, CTRL)               # the structure is known now
-    reused = cb.closed_loop(_plant(a), PHI, CTRL)
-    assert wiring.structure_key(reused.syslist, **_options(reused)) in wiring._maps
-    fresh = _fresh(_plant(a))
+def test_a_known_structure_gives_the_system_interconnect_gives(make, a, monkeypatch):
+    cb.closed_loop(make(-3.0), PHI, CTRL)               # the structure is known now
+    calls = []
+    real = wiring.ct.interconnect
+    monkeypatch.setattr(wiring.ct, "interconnect", lambda *a, **k: calls.append(1) or real(*a, **k))
+    reused = cb.closed_loop(make(a), PHI, CTRL)
+    assert calls == []                                   # built from the kept maps
+    monkeypatch.undo()
+    fresh = _fresh(make(a))
     for name in ("connect_map", "input_map", "output_map"):
         np.testing.assert_array_equal(getattr(reused, name), getattr(fresh, name))
     for name in ("input_labels", "output_labels", "state_labels"):
@@ -52,13 +64,7 @@ def test_a_known_structure_gives_the_system_interconnect_gives(a):
     r1, r2 = (cb.simulate(system, 2.0, f=lambda t: np.sin(3 * t), x0=x0) for system in (reused, fresh))
     assert r1.inside == r2.inside
     np.testing.assert_allclose(r1.min_margin, r2.min_margin, rtol=1e-12)
-
-
-def _options(system):
-    """The options closed_loop gives interconnect (what the key is made of)."""
-    labels = ["y[0]", "u[0]", "eps[0]"]
-    return dict(inplist=["f[0]"], inputs=["f[0]"], outlist=labels, outputs=labels,
-                ignore_outputs=[], name=None)
+    assert r1.min_margin > 0
 
 
 def test_another_structure_is_not_confused_with_a_known_one():

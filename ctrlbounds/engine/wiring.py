@@ -10,7 +10,7 @@ states and time bases, not on their functions or parameters.
 structure is built by ``ct.interconnect`` itself (with its checks and
 warnings), the others as a ``ct.InterconnectedSystem`` of their own blocks
 given the same maps.  The result is the same system
-(``tests/closed_loop_test.py`` compares the maps, the labels and the
+(``tests/wiring_test.py`` compares the maps, the labels and the
 responses).
 """
 

@@ -13,7 +13,7 @@ Python's cyclic garbage collector is paused while a chunk runs
 1 000 python-control systems and their closures), and the collections that
 the build and the solver's small objects trigger traverse them again and
 again, 15 % of an Example 6 sweep at T = 5 s (1.92 against 1.62 ms per case,
-``docs/sweeps.md``).  The objects are collected at the first collection after
+``docs/robustness.md``).  The objects are collected at the first collection after
 the chunk.
 """
 
